@@ -1,0 +1,198 @@
+"""The protocol every solver backend implements, and the values it returns.
+
+A backend takes the exact :class:`~fesinc.model.linear.LinearSystem` and an
+assignment of some variables (``fixed``: the strategy's choices so far, on top of
+the system's own freeze rows) and answers two questions: is it feasible (with a
+witness or a conflict), and what is the domain of every variable. It declares
+what it can do in :class:`Capabilities`; what a system needs is computed from the
+system (:func:`requirements`), so no list of "which backend can do what" is kept
+anywhere by hand.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from enum import StrEnum
+from fractions import Fraction
+from typing import ClassVar, Protocol, runtime_checkable
+
+from fesinc.errors import BackendFailedError
+from fesinc.model.linear import LinearSystem, Shape, Violation, evaluate
+from fesinc.model.numbers import simplest_between
+
+NO_FIXED: Mapping[str, Fraction] = {}
+
+
+class DomainKind(StrEnum):
+    """What a backend's domains mean (DESIGN.md section 3)."""
+
+    EXACT = "exact"  # the projection, up to the stated tolerance
+    OUTER = "outer"  # a superset: sound for rejecting, not for promising
+    LATTICE = "lattice"  # exact over a declared grid of times and values
+
+
+class Status(StrEnum):
+    FEASIBLE = "feasible"
+    INFEASIBLE = "infeasible"
+
+
+@dataclass(frozen=True, slots=True)
+class Capabilities:
+    """What a backend declares about itself.
+
+    ``domain_kind`` is the kind on systems whose shapes all lie in ``exact_shapes``;
+    on other accepted systems the kind is ``fallback_kind`` (the interval backend is
+    exact on bound/difference rows and outer otherwise). ``max_variables`` bounds
+    the systems it takes (enumeration, exact rational simplex).
+    """
+
+    domain_kind: DomainKind
+    shapes: frozenset[Shape] = frozenset(Shape)
+    exact_shapes: frozenset[Shape] = frozenset(Shape)
+    fallback_kind: DomainKind = DomainKind.OUTER
+    explains: bool = False  # gives a conflicting set of origins when infeasible
+    irreducible: bool = False  # ... and that set is irreducible
+    optimises: bool = False
+    max_variables: int | None = None
+    tolerance: Fraction = Fraction(0)  # float backends: the largest accepted row violation
+
+    def kind_for(self, system: LinearSystem) -> DomainKind:
+        return self.domain_kind if system.shapes <= self.exact_shapes else self.fallback_kind
+
+
+@dataclass(frozen=True, slots=True)
+class Requirements:
+    """What a system needs from a backend, computed from the system alone."""
+
+    shapes: frozenset[Shape]
+    variables: int
+
+
+def requirements(system: LinearSystem) -> Requirements:
+    return Requirements(system.shapes, len(system.variables))
+
+
+def refusal(capabilities: Capabilities, needs: Requirements) -> str | None:
+    """Why a backend with ``capabilities`` cannot take a system with ``needs`` (None: it can)."""
+    missing = needs.shapes - capabilities.shapes
+    if missing:
+        return f"does not accept {', '.join(sorted(s.value for s in missing))} rows"
+    if capabilities.max_variables is not None and needs.variables > capabilities.max_variables:
+        return (f"takes at most {capabilities.max_variables} variables, the model has "
+                f"{needs.variables}")
+    return None
+
+
+@dataclass(frozen=True)
+class Result:
+    """The answer to ``feasible``: a witness when feasible, a conflict when not.
+
+    ``conflict`` lists row origins (user constraint ids and implicit names such as
+    ``order:a<b`` or ``fixed:ly1.t``); empty when the backend cannot explain.
+    """
+
+    status: Status
+    backend: str
+    witness: Mapping[str, Fraction] | None = None
+    conflict: tuple[str, ...] = ()
+
+    @property
+    def feasible(self) -> bool:
+        return self.status is Status.FEASIBLE
+
+
+@dataclass(frozen=True)
+class Domains:
+    """An interval per variable (``None``: an infinite end) and what kind of domain it is.
+
+    When the system is infeasible, ``status`` says so, ``bounds`` is empty and
+    ``conflict`` holds what the backend could find. ``grid`` gives the lattice step
+    of each variable for lattice backends.
+    """
+
+    status: Status
+    backend: str
+    kind: DomainKind
+    bounds: Mapping[str, tuple[Fraction | None, Fraction | None]] = field(default_factory=dict)
+    tolerance: Fraction = Fraction(0)
+    grid: Mapping[str, Fraction] | None = None
+    conflict: tuple[str, ...] = ()
+
+    @property
+    def feasible(self) -> bool:
+        return self.status is Status.FEASIBLE
+
+    def __getitem__(self, variable: str) -> tuple[Fraction | None, Fraction | None]:
+        return self.bounds[variable]
+
+
+@runtime_checkable
+class Backend(Protocol):
+    """One solver engine. Instances are cheap; options come as constructor keywords."""
+
+    name: ClassVar[str]
+    capabilities: ClassVar[Capabilities]
+
+    def feasible(self, system: LinearSystem, fixed: Mapping[str, Fraction] = NO_FIXED) -> Result:
+        """Is ``system`` with ``fixed`` feasible? A witness assigns every variable."""
+        ...
+
+    def domains(self, system: LinearSystem, fixed: Mapping[str, Fraction] = NO_FIXED) -> Domains:
+        """The domain of every variable of ``system`` given ``fixed``."""
+        ...
+
+
+@dataclass(frozen=True, slots=True)
+class Availability:
+    ok: bool
+    reason: str = ""
+
+
+def requires(*modules: str) -> Availability:
+    """Available when every module can be found (nothing is imported)."""
+    import importlib.util
+
+    for mod in modules:
+        try:
+            found = importlib.util.find_spec(mod) is not None
+        except (ImportError, ValueError):
+            found = False
+        if not found:
+            return Availability(False, f"python package '{mod}' is not installed")
+    return Availability(True)
+
+
+# --- exact checking of float answers -----------------------------------------------------------
+
+def rationalize(values: Mapping[str, float | Fraction], tolerance: Fraction) -> dict[str, Fraction]:
+    """Each value replaced by the simplest rational within ``tolerance`` of it.
+
+    A float solver's 0.7999999999999998 stands for 4/5; with data written as short
+    decimals, vertex solutions are short decimals too, so this recovers them exactly.
+    """
+    out: dict[str, Fraction] = {}
+    for name, x in values.items():
+        fx = Fraction(x)
+        out[name] = fx if tolerance == 0 else simplest_between(fx - tolerance, fx + tolerance)
+    return out
+
+
+def certify(system: LinearSystem, values: Mapping[str, float | Fraction], *, backend: str,
+            tolerance: Fraction) -> dict[str, Fraction]:
+    """An exact assignment that satisfies every row of ``system``, from a solver's answer.
+
+    Tries the simplest rationals within ``tolerance``, then the values as given.
+    Raises :class:`BackendFailedError` naming the rows when neither checks exactly:
+    a solution that does not check is never returned.
+    """
+    candidates = [rationalize(values, tolerance)] if tolerance else []
+    candidates.append({k: Fraction(v) for k, v in values.items()})
+    worst: list[Violation] = []
+    for assignment in candidates:
+        worst = evaluate(system, assignment)
+        if not worst:
+            return assignment
+    detail = ", ".join(f"{v.origin} by {float(v.amount):.3g}" for v in worst[:5])
+    raise BackendFailedError(f"backend '{backend}' returned a solution that does not check "
+                             f"exactly: it violates {detail}")

@@ -1,0 +1,197 @@
+"""The backend registry: backends by name, chosen by argument, environment or config file.
+
+Precedence (highest first): the ``backend=`` argument (the CLI's ``--backend``),
+the ``FESINC_BACKEND`` environment variable, ``fesinc.toml`` in the working
+directory (``backend = "NAME"``), ``[tool.fesinc]`` in ``pyproject.toml`` in the
+working directory, then the default: the first registered backend that is
+available and marked ``default_rank`` lowest (``lp`` when HiGHS is installed).
+
+Options for a backend come from the same config files, in a table named after it
+(``[backends.cpsat]`` in ``fesinc.toml``, ``[tool.fesinc.backends.cpsat]`` in
+``pyproject.toml``), and from keyword arguments to :func:`get`.
+Third-party backends register through the entry-point group ``fesinc.backends``:
+each entry point names a module (importing it registers) or a backend class.
+"""
+
+from __future__ import annotations
+
+import os
+import tomllib
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, TypeVar
+
+from fesinc.backends.base import Availability, Backend, Capabilities, refusal, requirements
+from fesinc.errors import (
+    BackendUnavailableError,
+    FormatError,
+    UnknownBackendError,
+    UnsupportedConstraintError,
+)
+from fesinc.model.linear import LinearSystem
+
+ENV_VAR = "FESINC_BACKEND"
+ENTRY_POINT_GROUP = "fesinc.backends"
+FALLBACK_DEFAULT = "interval"
+
+
+@dataclass(frozen=True)
+class Registration:
+    name: str
+    cls: type[Any]
+    default_rank: int  # lower is preferred as the default
+
+    @property
+    def capabilities(self) -> Capabilities:
+        caps: Capabilities = self.cls.capabilities
+        return caps
+
+    def availability(self) -> Availability:
+        check: Callable[[], Availability] | None = getattr(self.cls, "available", None)
+        return check() if check is not None else Availability(True)
+
+
+_REGISTRY: dict[str, Registration] = {}
+_entry_points_loaded = False
+
+B = TypeVar("B")
+
+
+def register(name: str, *, default_rank: int = 100) -> Callable[[type[B]], type[B]]:
+    """Class decorator: register a backend under ``name`` (insertion order is kept)."""
+
+    def deco(cls: type[B]) -> type[B]:
+        cls.name = name  # type: ignore[attr-defined]
+        _REGISTRY[name] = Registration(name, cls, default_rank)
+        return cls
+
+    return deco
+
+
+def _load_entry_points() -> None:
+    global _entry_points_loaded
+    if _entry_points_loaded:
+        return
+    _entry_points_loaded = True
+    from importlib.metadata import entry_points
+
+    for ep in entry_points(group=ENTRY_POINT_GROUP):
+        try:
+            obj = ep.load()
+        except Exception:  # a broken plugin must not break fesinc; it is simply absent
+            continue
+        if isinstance(obj, type) and ep.name not in _REGISTRY:
+            register(ep.name)(obj)
+
+
+def registrations() -> Iterator[Registration]:
+    _load_entry_points()
+    yield from _REGISTRY.values()
+
+
+def names() -> list[str]:
+    return [r.name for r in registrations()]
+
+
+def _describe_all() -> str:
+    parts = []
+    for r in registrations():
+        av = r.availability()
+        parts.append(r.name if av.ok else f"{r.name} (unavailable: {av.reason})")
+    return ", ".join(parts)
+
+
+def registration(name: str) -> Registration:
+    _load_entry_points()
+    try:
+        return _REGISTRY[name]
+    except KeyError:
+        raise UnknownBackendError(f"unknown backend '{name}'; registered backends: "
+                                  f"{_describe_all()}") from None
+
+
+def default_name() -> str:
+    ranked = sorted(registrations(), key=lambda r: r.default_rank)
+    for r in ranked:
+        if r.availability().ok:
+            return r.name
+    return FALLBACK_DEFAULT
+
+
+def _read_toml(path: Path) -> dict[str, Any]:
+    try:
+        with path.open("rb") as fh:
+            return tomllib.load(fh)
+    except OSError as exc:
+        raise FormatError(f"cannot read: {exc.strerror or exc}", file=str(path)) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise FormatError(f"malformed TOML: {exc}", file=str(path)) from None
+
+
+def config(directory: str | os.PathLike[str] | None = None) -> tuple[dict[str, Any], str | None]:
+    """The fesinc config table and the file it came from (``fesinc.toml`` first)."""
+    folder = Path(directory) if directory is not None else Path.cwd()
+    own = folder / "fesinc.toml"
+    if own.is_file():
+        return _read_toml(own), str(own)
+    pyproject = folder / "pyproject.toml"
+    if pyproject.is_file():
+        table = _read_toml(pyproject).get("tool", {}).get("fesinc")
+        if isinstance(table, dict):
+            return table, f"{pyproject} [tool.fesinc]"
+    return {}, None
+
+
+def resolve_name(name: str | None = None, *,
+                 directory: str | os.PathLike[str] | None = None) -> tuple[str, str]:
+    """The backend name to use and where it came from (argument, env, a file, default)."""
+    if name:
+        return name, "argument"
+    env = os.environ.get(ENV_VAR, "").strip()
+    if env:
+        return env, ENV_VAR
+    table, source = config(directory)
+    chosen = table.get("backend")
+    if chosen is not None:
+        if not isinstance(chosen, str):
+            raise FormatError("'backend' must be a string", file=source)
+        return chosen, str(source)
+    return default_name(), "default"
+
+
+def get(name: str | None = None, *, directory: str | os.PathLike[str] | None = None,
+        **options: Any) -> Backend:
+    """A backend instance, by name or by the configured precedence.
+
+    Raises :class:`UnknownBackendError` (listing every registered name) or
+    :class:`BackendUnavailableError` (saying why); never falls back silently.
+    """
+    chosen, _ = resolve_name(name, directory=directory)
+    reg = registration(chosen)
+    av = reg.availability()
+    if not av.ok:
+        raise BackendUnavailableError(f"backend '{chosen}' is unavailable: {av.reason}")
+    table, _ = config(directory)
+    per_backend = table.get("backends", {}).get(chosen, {}) if isinstance(table, dict) else {}
+    merged = {**per_backend, **options}
+    try:
+        backend: Backend = reg.cls(**merged)
+    except TypeError as exc:
+        raise UnknownBackendError(f"backend '{chosen}': bad option: {exc}") from None
+    return backend
+
+
+def accepting(system: LinearSystem) -> list[str]:
+    """The available backends that can take ``system``, by their declared capabilities."""
+    needs = requirements(system)
+    return [r.name for r in registrations()
+            if r.availability().ok and refusal(r.capabilities, needs) is None]
+
+
+def ensure_accepts(backend: Backend, system: LinearSystem) -> None:
+    """Raise :class:`UnsupportedConstraintError` when ``backend`` cannot take ``system``."""
+    why = refusal(backend.capabilities, requirements(system))
+    if why is not None:
+        others = [n for n in accepting(system) if n != backend.name]
+        raise UnsupportedConstraintError(why, backend=backend.name, accepting=others)

@@ -1,0 +1,455 @@
+"""The fesinc JSON file format: read and written losslessly, exact rationals kept.
+
+Numbers are JSON numbers meaning their exact decimal value, or strings holding an
+exact rational (``"9/10"``); ``null`` is an infinite interval end. Unknown fields are
+errors. Every error is a :class:`~fesinc.errors.FormatError` naming the file and
+the JSON path (and the constraint id where there is one).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Callable, Mapping
+from fractions import Fraction
+from pathlib import Path
+from typing import Any
+
+from fesinc.errors import FormatError, ModelError
+from fesinc.io.atomic import atomic_write
+from fesinc.model.animation import BlockInstance, ControlPoint, Model, Parameter, Strategy
+from fesinc.model.constraints import (
+    CONSTRAINT_TYPES,
+    Constraint,
+    Duration,
+    Linear,
+    RelativeDuration,
+    RelativeValue,
+    Speed,
+    TimeRange,
+    ValueChange,
+    ValueRange,
+)
+from fesinc.model.interval import Interval
+from fesinc.model.numbers import decimal_text, is_decimal, to_fraction
+
+FORMAT_VERSION = 1
+
+
+class _Raw(str):
+    """A number literal to be written as is (exact decimal)."""
+
+
+def _reject_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not a number fesinc accepts")
+
+
+class _Reader:
+    """Walks parsed JSON with a path, so every error can say where it is."""
+
+    def __init__(self, file: str) -> None:
+        self.file = file
+
+    def fail(self, path: str, message: str) -> FormatError:
+        return FormatError(message, file=self.file, path=path)
+
+    def obj(self, node: Any, path: str, required: tuple[str, ...],
+            optional: tuple[str, ...] = ()) -> dict[str, Any]:
+        if not isinstance(node, dict):
+            raise self.fail(path, f"expected an object, got {_kind(node)}")
+        for key in required:
+            if key not in node:
+                raise self.fail(path, f"missing field '{key}'")
+        allowed = set(required) | set(optional)
+        for key in node:
+            if key not in allowed:
+                raise self.fail(f"{path}.{key}", f"unknown field '{key}' (allowed: "
+                                f"{', '.join(sorted(allowed))})")
+        return node
+
+    def array(self, node: Any, path: str, length: int | None = None) -> list[Any]:
+        if not isinstance(node, list):
+            raise self.fail(path, f"expected an array, got {_kind(node)}")
+        if length is not None and len(node) != length:
+            raise self.fail(path, f"expected {length} items, got {len(node)}")
+        return node
+
+    def string(self, node: Any, path: str) -> str:
+        if not isinstance(node, str):
+            raise self.fail(path, f"expected a string, got {_kind(node)}")
+        return node
+
+    def number(self, node: Any, path: str) -> Fraction:
+        if isinstance(node, bool) or not isinstance(node, int | Fraction | str):
+            raise self.fail(path, f"expected a number or a rational string, got {_kind(node)}")
+        try:
+            return to_fraction(node, path)
+        except ModelError as exc:
+            raise self.fail(path, str(exc).split(": ", 1)[-1]) from None
+
+    def integer(self, node: Any, path: str) -> int:
+        if isinstance(node, bool) or not isinstance(node, int):
+            raise self.fail(path, f"expected an integer, got {_kind(node)}")
+        return node
+
+    def interval(self, node: Any, path: str, finite: bool) -> Interval:
+        lo_raw, hi_raw = self.array(node, path, 2)
+        ends: list[Fraction | None] = []
+        for k, raw in enumerate((lo_raw, hi_raw)):
+            if raw is None:
+                if finite:
+                    raise self.fail(f"{path}[{k}]", f"{'lower' if k == 0 else 'upper'} end must "
+                                    "be finite here (null is allowed only for duration, "
+                                    "relative_duration, relative_value, speed and linear)")
+                ends.append(None)
+            else:
+                ends.append(self.number(raw, f"{path}[{k}]"))
+        lo, hi = ends
+        if lo is not None and hi is not None and lo > hi:
+            raise self.fail(path, f"empty interval: lower end {_text(lo)} > upper end {_text(hi)}")
+        return Interval(lo, hi)
+
+
+def _kind(node: Any) -> str:
+    if node is None:
+        return "null"
+    if isinstance(node, bool):
+        return "a boolean"
+    if isinstance(node, int | Fraction):
+        return f"the number {_text(Fraction(node))}"
+    if isinstance(node, str):
+        return f"the string {node!r}"
+    if isinstance(node, list):
+        return "an array"
+    if isinstance(node, dict):
+        return "an object"
+    return type(node).__name__
+
+
+def _text(x: Fraction) -> str:
+    return decimal_text(x) if is_decimal(x) else f"{x.numerator}/{x.denominator}"
+
+
+# --- reading ---------------------------------------------------------------------------------
+
+_PAIR_FIELDS = ("from", "to", "in")
+
+
+def _parse_constraint(r: _Reader, node: Any, path: str,
+                      params_of: Callable[[str], Parameter | None],
+                      ) -> tuple[dict[str, Any], type[Constraint]]:
+    if not isinstance(node, dict):
+        raise r.fail(path, f"expected an object, got {_kind(node)}")
+    ctype = node.get("type")
+    if ctype is None:
+        raise r.fail(path, "missing field 'type'")
+    if not isinstance(ctype, str) or ctype not in CONSTRAINT_TYPES:
+        raise r.fail(f"{path}.type", f"unknown constraint type {ctype!r} (known: "
+                     f"{', '.join(CONSTRAINT_TYPES)})")
+    cls = CONSTRAINT_TYPES[ctype]
+    cid = node.get("id")
+    if cid is not None:
+        path = f"{path} ({r.string(cid, f'{path}.id')})"
+    fields: dict[str, Any] = {}
+    if cls in (TimeRange, ValueRange):
+        r.obj(node, path, ("type", "cp", "in"), ("id",))
+        fields["cp"] = r.string(node["cp"], f"{path}.cp")
+    elif cls in (Duration, ValueChange, Speed):
+        r.obj(node, path, ("type", *_PAIR_FIELDS), ("id",))
+        fields["from_cp"] = r.string(node["from"], f"{path}.from")
+        fields["to_cp"] = r.string(node["to"], f"{path}.to")
+    elif cls is RelativeDuration:
+        r.obj(node, path, ("type", "span", "relative_to", "in"), ("id",))
+        span = r.array(node["span"], f"{path}.span", 2)
+        rel = r.array(node["relative_to"], f"{path}.relative_to", 2)
+        fields["span"] = tuple(r.string(x, f"{path}.span[{k}]") for k, x in enumerate(span))
+        fields["relative_to"] = tuple(r.string(x, f"{path}.relative_to[{k}]")
+                                      for k, x in enumerate(rel))
+    elif cls is RelativeValue:
+        r.obj(node, path, ("type", "cp", "relative_to", "in"), ("id", "p", "q", "sign"))
+        fields["cp"] = r.string(node["cp"], f"{path}.cp")
+        fields["relative_to"] = r.string(node["relative_to"], f"{path}.relative_to")
+        for key, ref in (("p", fields["cp"]), ("q", fields["relative_to"])):
+            if key in node:
+                fields[key] = r.number(node[key], f"{path}.{key}")
+            else:  # the paper: p and q are typically the neutral values
+                param = params_of(ref)
+                fields[key] = param.neutral if param is not None else Fraction(0)
+        sign = node.get("sign", "+")
+        if sign not in ("+", "-"):
+            raise r.fail(f"{path}.sign", f"sign must be \"+\" or \"-\", got {_kind(sign)}")
+        fields["sign"] = 1 if sign == "+" else -1
+    elif cls is Linear:
+        r.obj(node, path, ("type", "terms", "in"), ("id",))
+        terms = node["terms"]
+        if not isinstance(terms, dict) or not terms:
+            raise r.fail(f"{path}.terms", "expected a non-empty object {\"ID.t\": coefficient}")
+        fields["terms"] = tuple((k, r.number(v, f"{path}.terms.{k}")) for k, v in terms.items())
+    fields["interval"] = r.interval(node["in"], f"{path}.in", cls.FINITE)
+    if cid is not None:
+        fields["id"] = cid
+    return fields, cls
+
+
+def _generated_id(cls: type[Constraint], fields: Mapping[str, Any], taken: set[str]) -> str:
+    """A readable, stable id for a constraint written without one: ``duration_ly1_ly2``."""
+    refs: list[str] = []
+    for key in ("cp", "from_cp", "to_cp", "span", "relative_to"):
+        val = fields.get(key)
+        if isinstance(val, str):
+            refs.append(val)
+        elif isinstance(val, tuple):
+            refs.extend(val)
+    if "terms" in fields:
+        refs.extend(name.replace(".", "_") for name, _ in fields["terms"])
+    base = "_".join([cls.TYPE, *refs])
+    cid, k = base, 2
+    while cid in taken:
+        cid, k = f"{base}_{k}", k + 1
+    return cid
+
+
+def _parse_model(r: _Reader, doc: Any, path: str, embedded: bool = False) -> Model:
+    top_required: tuple[str, ...] = ("duration", "parameters", "control_points")
+    optional = ("name", "kind", "fps", "min_gap", "constraints", "frozen", "strategy",
+                "instances", "blocks")
+    if embedded:
+        r.obj(doc, path, top_required, ("fesinc", *optional))
+    else:
+        r.obj(doc, path, ("fesinc", *top_required), optional)
+        version = doc["fesinc"]
+        if version != FORMAT_VERSION:
+            raise r.fail(f"{path}.fesinc", f"unsupported format version {_kind(version)} "
+                         f"(this fesinc reads version {FORMAT_VERSION})")
+    name = r.string(doc.get("name", ""), f"{path}.name")
+    kind = r.string(doc.get("kind", "animation"), f"{path}.kind")
+    duration = r.number(doc["duration"], f"{path}.duration")
+    fps = r.number(doc.get("fps", 25), f"{path}.fps")
+    min_gap = None if doc.get("min_gap") is None else r.number(doc["min_gap"], f"{path}.min_gap")
+
+    params: list[Parameter] = []
+    for k, node in enumerate(r.array(doc["parameters"], f"{path}.parameters")):
+        p = f"{path}.parameters[{k}]"
+        r.obj(node, p, ("name", "range"), ("neutral", "fap", "resolution"))
+        pname = r.string(node["name"], f"{p}.name")
+        lo_raw, hi_raw = r.array(node["range"], f"{p}.range", 2)
+        if lo_raw is None or hi_raw is None:
+            raise r.fail(f"{p}.range", "a parameter's range must be finite")
+        lo, hi = r.number(lo_raw, f"{p}.range[0]"), r.number(hi_raw, f"{p}.range[1]")
+        if lo > hi:
+            raise r.fail(f"{p}.range", f"empty range: {_text(lo)} > {_text(hi)}")
+        neutral = (r.number(node["neutral"], f"{p}.neutral") if "neutral" in node
+                   else min(max(Fraction(0), lo), hi))
+        fap = r.integer(node["fap"], f"{p}.fap") if node.get("fap") is not None else None
+        res = (r.number(node["resolution"], f"{p}.resolution")
+               if node.get("resolution") is not None else None)
+        params.append(_build(r, p, Parameter, name=pname, lo=lo, hi=hi, neutral=neutral,
+                             fap=fap, resolution=res))
+    param_by_name = {p.name: p for p in params}
+
+    cps: list[ControlPoint] = []
+    for k, node in enumerate(r.array(doc["control_points"], f"{path}.control_points")):
+        p = f"{path}.control_points[{k}]"
+        r.obj(node, p, ("id", "parameter", "t", "v"))
+        cid = r.string(node["id"], f"{p}.id")
+        cps.append(_build(r, f"{p} ({cid})", ControlPoint,
+                          id=cid, parameter=r.string(node["parameter"], f"{p}.parameter"),
+                          t=r.number(node["t"], f"{p}.t"), v=r.number(node["v"], f"{p}.v")))
+    cp_param = {c.id: param_by_name.get(c.parameter) for c in cps}
+
+    parsed = []
+    for k, node in enumerate(r.array(doc.get("constraints", []), f"{path}.constraints")):
+        p = f"{path}.constraints[{k}]"
+        fields, cls = _parse_constraint(r, node, p, cp_param.get)
+        parsed.append((p, fields, cls))
+    taken = {f["id"] for _, f, _ in parsed if "id" in f}
+    constraints: list[Constraint] = []
+    for p, fields, cls in parsed:
+        if "id" not in fields:
+            fields["id"] = _generated_id(cls, fields, taken)
+            taken.add(fields["id"])
+        constraints.append(_build(r, f"{p} ({fields['id']})", cls, **fields))
+
+    frozen = tuple(r.string(x, f"{path}.frozen[{k}]")
+                   for k, x in enumerate(r.array(doc.get("frozen", []), f"{path}.frozen")))
+    strategy = Strategy()
+    if "strategy" in doc:
+        p = f"{path}.strategy"
+        node = r.obj(doc["strategy"], p, (), ("order", "value", "seed"))
+        order_raw = node.get("order", "time_first")
+        order: str | tuple[str, ...]
+        if isinstance(order_raw, list):
+            order = tuple(r.string(x, f"{p}.order[{k}]") for k, x in enumerate(order_raw))
+        else:
+            order = r.string(order_raw, f"{p}.order")
+        strategy = Strategy(order=order, value=r.string(node.get("value", "closest"), f"{p}.value"),
+                            seed=r.integer(node.get("seed", 0), f"{p}.seed"))
+    instances = []
+    for k, node in enumerate(r.array(doc.get("instances", []), f"{path}.instances")):
+        p = f"{path}.instances[{k}]"
+        r.obj(node, p, ("name", "block", "at", "control_points"), ("constraints",))
+        instances.append(BlockInstance(
+            name=r.string(node["name"], f"{p}.name"), block=r.string(node["block"], f"{p}.block"),
+            at=r.number(node["at"], f"{p}.at"),
+            control_points=tuple(r.string(x, f"{p}.control_points[{j}]") for j, x in
+                                 enumerate(r.array(node["control_points"], f"{p}.control_points"))),
+            constraints=tuple(r.string(x, f"{p}.constraints[{j}]") for j, x in
+                              enumerate(r.array(node.get("constraints", []), f"{p}.constraints")))))
+    blocks = tuple(_parse_model(r, b, f"{path}.blocks[{k}]", embedded=True)
+                   for k, b in enumerate(r.array(doc.get("blocks", []), f"{path}.blocks")))
+    model: Model = _build(r, path, Model, name=name, kind=kind, duration=duration, fps=fps,
+                          min_gap=min_gap, parameters=tuple(params), control_points=tuple(cps),
+                          constraints=tuple(constraints), frozen=frozen, strategy=strategy,
+                          instances=tuple(instances), blocks=blocks)
+    return model
+
+
+def _build(r: _Reader, path: str, make: Callable[..., Any], **fields: Any) -> Any:
+    """Run a model constructor, turning its ``ModelError`` into a ``FormatError`` at ``path``."""
+    try:
+        return make(**fields)
+    except ModelError as exc:
+        raise r.fail(path, str(exc)) from None
+
+
+def parse_json_text(text: str, source: str) -> Any:
+    """Parse JSON keeping numbers exact; NaN and Infinity are refused."""
+    try:
+        return json.loads(text, parse_float=Fraction, parse_constant=_reject_constant)
+    except json.JSONDecodeError as exc:
+        raise FormatError(f"malformed JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}",
+                          file=source) from None
+    except ValueError as exc:
+        raise FormatError(str(exc), file=source) from None
+    except RecursionError:
+        raise FormatError("JSON nested too deeply", file=source) from None
+
+
+def loads(text: str, source: str = "<string>") -> Model:
+    """Read a model from JSON text; ``source`` names it in error messages."""
+    return _parse_model(_Reader(source), parse_json_text(text, source), "$")
+
+
+def load(path: str | os.PathLike[str]) -> Model:
+    """Read a model file. Errors name the file and the JSON path at fault."""
+    name = str(path)
+    try:
+        raw = Path(path).read_bytes()
+    except OSError as exc:
+        raise FormatError(f"cannot read: {exc.strerror or exc}", file=name) from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise FormatError(f"not UTF-8 text (byte {exc.start})", file=name) from None
+    return loads(text, name)
+
+
+# --- writing ---------------------------------------------------------------------------------
+
+def _num(x: Fraction) -> Any:
+    """A JSON number literal for exact decimals, a ``"p/q"`` string otherwise."""
+    if is_decimal(x):
+        return _Raw(decimal_text(x))
+    return f"{x.numerator}/{x.denominator}"
+
+
+def _end(x: Fraction | None) -> Any:
+    return None if x is None else _num(x)
+
+
+def constraint_to_json(c: Constraint) -> dict[str, Any]:
+    """The JSON object of one constraint (field order as in the README)."""
+    out: dict[str, Any] = {"id": c.id, "type": c.TYPE}
+    if isinstance(c, TimeRange | ValueRange):
+        out["cp"] = c.cp
+    elif isinstance(c, Duration | ValueChange | Speed):
+        out["from"], out["to"] = c.from_cp, c.to_cp
+    elif isinstance(c, RelativeDuration):
+        out["span"], out["relative_to"] = list(c.span), list(c.relative_to)
+    elif isinstance(c, RelativeValue):
+        out.update(cp=c.cp, p=_num(c.p), relative_to=c.relative_to, q=_num(c.q),
+                   sign="+" if c.sign > 0 else "-")
+    elif isinstance(c, Linear):
+        out["terms"] = {name: _num(coef) for name, coef in c.terms}
+    out["in"] = [_end(c.interval.lo), _end(c.interval.hi)]
+    return out
+
+
+def model_to_json(model: Model, embedded: bool = False) -> dict[str, Any]:
+    out: dict[str, Any] = {} if embedded else {"fesinc": FORMAT_VERSION}
+    out["name"] = model.name
+    if model.kind != "animation":
+        out["kind"] = model.kind
+    out["duration"] = _num(model.duration)
+    out["fps"] = _num(model.fps)
+    if model.min_gap is not None:
+        out["min_gap"] = _num(model.min_gap)
+    params = []
+    for p in model.parameters:
+        node: dict[str, Any] = {"name": p.name, "range": [_num(p.lo), _num(p.hi)],
+                                "neutral": _num(p.neutral)}
+        if p.fap is not None:
+            node["fap"] = p.fap
+        if p.resolution is not None:
+            node["resolution"] = _num(p.resolution)
+        params.append(node)
+    out["parameters"] = params
+    out["control_points"] = [{"id": c.id, "parameter": c.parameter, "t": _num(c.t),
+                              "v": _num(c.v)} for c in model.control_points]
+    out["constraints"] = [constraint_to_json(c) for c in model.constraints]
+    out["frozen"] = list(model.frozen)
+    s = model.strategy
+    out["strategy"] = {"order": list(s.order) if isinstance(s.order, tuple) else s.order,
+                       "value": s.value, "seed": s.seed}
+    if model.instances:
+        out["instances"] = [{"name": i.name, "block": i.block, "at": _num(i.at),
+                             "control_points": list(i.control_points),
+                             "constraints": list(i.constraints)} for i in model.instances]
+    if model.blocks:
+        out["blocks"] = [model_to_json(b, embedded=True) for b in model.blocks]
+    return out
+
+
+def _encode(node: Any, indent: int, level: int, inline: bool) -> str:
+    if isinstance(node, _Raw):
+        return str(node)
+    if node is None or isinstance(node, bool | int | str):
+        return json.dumps(node, ensure_ascii=False)
+    pad, inner = " " * (indent * level), " " * (indent * (level + 1))
+    if isinstance(node, dict):
+        if not node:
+            return "{}"
+        items = [f"{json.dumps(k, ensure_ascii=False)}: {_encode(v, indent, level + 1, True)}"
+                 for k, v in node.items()]
+        if inline:
+            one = "{" + ", ".join(items) + "}"
+            if len(one) + len(inner) <= 110:
+                return one
+        return "{\n" + ",\n".join(inner + i for i in items) + "\n" + pad + "}"
+    if isinstance(node, list):
+        if not node:
+            return "[]"
+        parts = [_encode(v, indent, level + 1, True) for v in node]
+        one = "[" + ", ".join(parts) + "]"
+        if len(one) + len(inner) <= 110 and "\n" not in one:
+            return one
+        return "[\n" + ",\n".join(inner + p for p in parts) + "\n" + pad + "]"
+    raise TypeError(f"cannot encode {type(node).__name__}")
+
+
+def to_json_text(node: Any) -> str:
+    """Pretty JSON text with exact decimals: short objects on one line (a CP, a constraint)."""
+    if isinstance(node, dict):
+        items = [f"  {json.dumps(k)}: {_encode(v, 2, 1, False)}" for k, v in node.items()]
+        return "{\n" + ",\n".join(items) + "\n}\n"
+    return _encode(node, 2, 0, False) + "\n"
+
+
+def dumps(model: Model) -> str:
+    """The model as JSON text; ``loads(dumps(m)) == m`` for every model."""
+    return to_json_text(model_to_json(model))
+
+
+def save(model: Model, path: str | os.PathLike[str]) -> None:
+    """Write the model file atomically (an existing file is replaced whole or left as it was)."""
+    atomic_write(path, dumps(model))

@@ -1,0 +1,106 @@
+"""The JSON Schema (draft 2020-12) of the fesinc file format.
+
+The schema states the shape; the loader also checks what a schema cannot
+(ids that exist, CPs of one parameter at distinct times, ``lo <= hi``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fesinc.model.constraints import CONSTRAINT_TYPES
+
+_NUMBER = {"$ref": "#/$defs/number"}
+_END = {"anyOf": [_NUMBER, {"type": "null"}]}
+_ID = {"type": "string", "pattern": r"^[A-Za-z_][A-Za-z0-9_\-]*$"}
+_VAR = {"type": "string", "pattern": r"^[A-Za-z_][A-Za-z0-9_\-]*\.[tv]$"}
+
+
+def _constraint(ctype: str, fields: dict[str, Any], required: list[str], finite: bool) -> Any:
+    interval = {"type": "array", "prefixItems": [_NUMBER, _NUMBER] if finite else [_END, _END],
+                "minItems": 2, "maxItems": 2}
+    return {
+        "type": "object",
+        "properties": {"id": _ID, "type": {"const": ctype}, **fields, "in": interval},
+        "required": ["type", *required, "in"],
+        "additionalProperties": False,
+    }
+
+
+def schema() -> dict[str, Any]:
+    """The schema as a JSON-ready dict (``fesinc schema`` prints it)."""
+    pair = {"from": _ID, "to": _ID}
+    two = {"type": "array", "prefixItems": [_ID, _ID], "minItems": 2, "maxItems": 2}
+    constraints = {
+        "time_range": _constraint("time_range", {"cp": _ID}, ["cp"], True),
+        "value_range": _constraint("value_range", {"cp": _ID}, ["cp"], True),
+        "duration": _constraint("duration", pair, ["from", "to"], False),
+        "value_change": _constraint("value_change", pair, ["from", "to"], True),
+        "relative_duration": _constraint("relative_duration", {"span": two, "relative_to": two},
+                                         ["span", "relative_to"], False),
+        "relative_value": _constraint(
+            "relative_value",
+            {"cp": _ID, "p": _NUMBER, "relative_to": _ID, "q": _NUMBER,
+             "sign": {"enum": ["+", "-"]}}, ["cp", "relative_to"], False),
+        "speed": _constraint("speed", pair, ["from", "to"], False),
+        "linear": _constraint("linear", {"terms": {
+            "type": "object", "minProperties": 1,
+            "propertyNames": _VAR, "additionalProperties": _NUMBER}}, ["terms"], False),
+    }
+    assert set(constraints) == set(CONSTRAINT_TYPES)
+    model_props: dict[str, Any] = {
+        "fesinc": {"const": 1},
+        "name": {"type": "string"},
+        "kind": {"enum": ["animation", "block"]},
+        "duration": _NUMBER,
+        "fps": _NUMBER,
+        "min_gap": _END,
+        "parameters": {"type": "array", "items": {
+            "type": "object",
+            "properties": {"name": _ID,
+                           "range": {"type": "array", "prefixItems": [_NUMBER, _NUMBER],
+                                     "minItems": 2, "maxItems": 2},
+                           "neutral": _NUMBER,
+                           "fap": {"anyOf": [{"type": "integer", "minimum": 1, "maximum": 68},
+                                             {"type": "null"}]},
+                           "resolution": _END},
+            "required": ["name", "range"], "additionalProperties": False}},
+        "control_points": {"type": "array", "items": {
+            "type": "object",
+            "properties": {"id": _ID, "parameter": _ID, "t": _NUMBER, "v": _NUMBER},
+            "required": ["id", "parameter", "t", "v"], "additionalProperties": False}},
+        "constraints": {"type": "array", "items": {"$ref": "#/$defs/constraint"}},
+        "frozen": {"type": "array", "items": {"anyOf": [_ID, _VAR]}},
+        "strategy": {"type": "object", "properties": {
+            "order": {"anyOf": [{"type": "string"}, {"type": "array", "items": _VAR}]},
+            "value": {"type": "string"}, "seed": {"type": "integer"}},
+            "additionalProperties": False},
+        "instances": {"type": "array", "items": {
+            "type": "object",
+            "properties": {"name": {"type": "string"}, "block": {"type": "string"}, "at": _NUMBER,
+                           "control_points": {"type": "array", "items": _ID},
+                           "constraints": {"type": "array", "items": _ID}},
+            "required": ["name", "block", "at", "control_points"],
+            "additionalProperties": False}},
+        "blocks": {"type": "array", "items": {"$ref": "#/$defs/block"}},
+    }
+    block_props = {k: v for k, v in model_props.items() if k != "fesinc"}
+    return {
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "$id": "https://fesinc.invalid/schema/v1.json",
+        "title": "fesinc animation or building block, format version 1",
+        "type": "object",
+        "properties": model_props,
+        "required": ["fesinc", "duration", "parameters", "control_points"],
+        "additionalProperties": False,
+        "$defs": {
+            "number": {"anyOf": [
+                {"type": "number"},
+                {"type": "string", "pattern": r"^\s*[-+]?(\d+(\.\d*)?|\.\d+)([eE][-+]?\d+)?"
+                                              r"(\s*/\s*\d+)?\s*$"}]},
+            "constraint": {"oneOf": list(constraints.values())},
+            "block": {"type": "object", "properties": {**block_props, "fesinc": {"const": 1}},
+                      "required": ["duration", "parameters", "control_points"],
+                      "additionalProperties": False},
+        },
+    }

@@ -1,0 +1,297 @@
+"""The neutral model: parameters, control points, constraints, freezes, strategy.
+
+Everything is an immutable dataclass; an edit makes a new :class:`Model` with
+``dataclasses.replace`` (or the helpers below), and every model is valid by
+construction: ``__post_init__`` refuses unknown or duplicate ids, CPs on unknown
+parameters, two CPs of one parameter at the same time, and constraints or
+freezes that name unknown CPs.
+"""
+
+from __future__ import annotations
+
+import itertools
+import re
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field, replace
+from fractions import Fraction
+from functools import cached_property
+
+from fesinc.errors import ModelError
+from fesinc.model.constraints import Constraint, split_variable
+from fesinc.model.linear import LinearSystem, Row, Source
+from fesinc.model.numbers import fraction_text
+
+ID_PATTERN = re.compile(r"^[A-Za-z_][A-Za-z0-9_\-]*$")
+
+
+def check_id(value: str, what: str) -> None:
+    if not isinstance(value, str) or not ID_PATTERN.match(value):
+        raise ModelError(f"{what} {value!r} is not a valid id (letters, digits, '_' and '-', "
+                         "starting with a letter or '_')", where=what)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Parameter:
+    """One deformation channel with a closed finite range and a neutral value.
+
+    ``fap`` is the MPEG-4 FAP number it maps to, if any; ``resolution`` the value
+    step a lattice backend uses for it (``None``: the backend's default).
+    """
+
+    name: str
+    lo: Fraction
+    hi: Fraction
+    neutral: Fraction
+    fap: int | None = None
+    resolution: Fraction | None = None
+
+    def __post_init__(self) -> None:
+        check_id(self.name, "parameter")
+        where = f"parameter '{self.name}'"
+        if self.lo > self.hi:
+            raise ModelError(f"empty range [{self.lo}, {self.hi}]", where=where)
+        if not self.lo <= self.neutral <= self.hi:
+            raise ModelError(f"neutral {fraction_text(self.neutral)} is outside its range "
+                             f"[{fraction_text(self.lo)}, {fraction_text(self.hi)}]", where=where)
+        if self.resolution is not None and self.resolution <= 0:
+            raise ModelError("resolution must be positive", where=where)
+        if self.fap is not None and not 1 <= self.fap <= 68:
+            raise ModelError(f"fap must be a FAP number 1..68, got {self.fap}", where=where)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ControlPoint:
+    """A point ``(t, v)`` of one parameter's curve, with a stable id."""
+
+    id: str
+    parameter: str
+    t: Fraction
+    v: Fraction
+
+    def __post_init__(self) -> None:
+        check_id(self.id, "control point")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Strategy:
+    """How the engine re-solves: a variable order (a name or an explicit variable list),
+    a value choice and a seed for the random choice."""
+
+    order: str | tuple[str, ...] = "time_first"
+    value: str = "closest"
+    seed: int = 0
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class BlockInstance:
+    """A building block inserted into an animation: which CPs and constraints are its own."""
+
+    name: str  # the instance name, usually the prefix used at insertion
+    block: str  # the block's name
+    at: Fraction
+    control_points: tuple[str, ...]
+    constraints: tuple[str, ...]
+
+
+@dataclass(frozen=True, kw_only=True)
+class Model:
+    """An animation (or a building block, ``kind="block"``) with its constraints.
+
+    ``frozen`` keeps the entries as written: a CP id freezes both coordinates,
+    ``ID.t`` / ``ID.v`` one of them.
+    """
+
+    name: str = ""
+    kind: str = "animation"
+    duration: Fraction
+    fps: Fraction = Fraction(25)
+    min_gap: Fraction | None = None  # None: 1/fps
+    parameters: tuple[Parameter, ...] = ()
+    control_points: tuple[ControlPoint, ...] = ()
+    constraints: tuple[Constraint, ...] = ()
+    frozen: tuple[str, ...] = ()
+    strategy: Strategy = field(default_factory=Strategy)
+    instances: tuple[BlockInstance, ...] = ()
+    blocks: tuple[Model, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("animation", "block"):
+            raise ModelError(f"kind must be 'animation' or 'block', got {self.kind!r}",
+                             where="kind")
+        if self.duration <= 0:
+            raise ModelError("duration must be positive", where="duration")
+        if self.fps <= 0:
+            raise ModelError("fps must be positive", where="fps")
+        if self.min_gap is not None and self.min_gap <= 0:
+            raise ModelError("min_gap must be positive", where="min_gap")
+        names = set()
+        for p in self.parameters:
+            if p.name in names:
+                raise ModelError(f"duplicate parameter name '{p.name}'", where="parameters")
+            names.add(p.name)
+        ids: set[str] = set()
+        for cp in self.control_points:
+            if cp.id in ids:
+                raise ModelError(f"duplicate control point id '{cp.id}'", where="control_points")
+            ids.add(cp.id)
+            if cp.parameter not in names:
+                raise ModelError(f"control point '{cp.id}' is on unknown parameter "
+                                 f"'{cp.parameter}'", where=f"control point '{cp.id}'")
+        for pname, cps in self.cps_by_parameter.items():
+            for a, b in itertools.pairwise(cps):
+                if a.t == b.t:
+                    raise ModelError(f"control points '{a.id}' and '{b.id}' of parameter "
+                                     f"'{pname}' are both at t={fraction_text(a.t)}: their order "
+                                     "would be ambiguous", where=f"control point '{b.id}'")
+        cids: set[str] = set()
+        for c in self.constraints:
+            check_id(c.id, "constraint")
+            if c.id in cids:
+                raise ModelError(f"duplicate constraint id '{c.id}'", where=f"constraint '{c.id}'")
+            if c.id in ids:
+                raise ModelError(f"constraint id '{c.id}' is also a control point id",
+                                 where=f"constraint '{c.id}'")
+            cids.add(c.id)
+            for ref in c.cps():
+                if ref not in ids:
+                    raise ModelError(f"names unknown control point '{ref}'",
+                                     where=f"constraint '{c.id}'")
+        for entry in self.frozen:
+            ref = split_variable(entry)[0] if "." in entry else entry
+            if ref not in ids:
+                raise ModelError(f"freezes unknown control point '{ref}'",
+                                 where=f"frozen '{entry}'")
+        if len(set(self.frozen)) != len(self.frozen):
+            raise ModelError("an entry appears twice", where="frozen")
+        if isinstance(self.strategy.order, tuple):
+            for name in self.strategy.order:
+                if split_variable(name)[0] not in ids:
+                    raise ModelError(f"order names unknown variable '{name}'",
+                                     where="strategy.order")
+        for inst in self.instances:
+            for ref in inst.control_points:
+                if ref not in ids:
+                    raise ModelError(f"lists unknown control point '{ref}'",
+                                     where=f"instance '{inst.name}'")
+            for ref in inst.constraints:
+                if ref not in cids:
+                    raise ModelError(f"lists unknown constraint '{ref}'",
+                                     where=f"instance '{inst.name}'")
+
+    # --- derived views (computed once per model) -------------------------------------------
+
+    @property
+    def gap(self) -> Fraction:
+        """The smallest time between consecutive CPs of a parameter (``min_gap`` or 1/fps)."""
+        return self.min_gap if self.min_gap is not None else 1 / self.fps
+
+    @cached_property
+    def parameter(self) -> dict[str, Parameter]:
+        return {p.name: p for p in self.parameters}
+
+    @cached_property
+    def cp(self) -> dict[str, ControlPoint]:
+        return {c.id: c for c in self.control_points}
+
+    @cached_property
+    def constraint(self) -> dict[str, Constraint]:
+        return {c.id: c for c in self.constraints}
+
+    @cached_property
+    def cps_by_parameter(self) -> dict[str, tuple[ControlPoint, ...]]:
+        """Each parameter's CPs in time order (the order the order rows keep)."""
+        out: dict[str, list[ControlPoint]] = {p.name: [] for p in self.parameters}
+        for c in self.control_points:
+            out.setdefault(c.parameter, []).append(c)
+        return {k: tuple(sorted(v, key=lambda c: c.t)) for k, v in out.items()}
+
+    @cached_property
+    def frozen_variables(self) -> frozenset[str]:
+        out: set[str] = set()
+        for entry in self.frozen:
+            if "." in entry:
+                out.add(entry)
+            else:
+                out.update((f"{entry}.t", f"{entry}.v"))
+        return frozenset(out)
+
+    @cached_property
+    def variables(self) -> tuple[str, ...]:
+        return tuple(f"{c.id}.{k}" for c in self.control_points for k in ("t", "v"))
+
+    def assignment(self) -> dict[str, Fraction]:
+        """The animation's current values, variable name -> value."""
+        out: dict[str, Fraction] = {}
+        for c in self.control_points:
+            out[f"{c.id}.t"] = c.t
+            out[f"{c.id}.v"] = c.v
+        return out
+
+    def constraints_on(self, cp_id: str) -> tuple[str, ...]:
+        """Ids of the user constraints that name ``cp_id``."""
+        return tuple(c.id for c in self.constraints if cp_id in c.cps())
+
+    def instance_of(self, cp_id: str) -> BlockInstance | None:
+        for inst in self.instances:
+            if cp_id in inst.control_points:
+                return inst
+        return None
+
+    # --- edits that keep the model valid ------------------------------------------------------
+
+    def with_assignment(self, values: Mapping[str, Fraction]) -> Model:
+        """A copy with some variables set (the CP order follows the new times)."""
+        if not values:
+            return self
+        cps = []
+        for c in self.control_points:
+            t = values.get(f"{c.id}.t", c.t)
+            v = values.get(f"{c.id}.v", c.v)
+            cps.append(c if (t == c.t and v == c.v) else replace(c, t=t, v=v))
+        return replace(self, control_points=tuple(cps))
+
+    def with_constraints(self, constraints: Iterable[Constraint]) -> Model:
+        return replace(self, constraints=tuple(constraints))
+
+    # --- the linear form ----------------------------------------------------------------------
+
+    @cached_property
+    def system(self) -> LinearSystem:
+        """The model compiled to one exact linear system (see :func:`compile_model`)."""
+        return compile_model(self)
+
+
+def compile_model(model: Model, *, freezes: bool = True) -> LinearSystem:
+    """Compile constraints, implicit rules and (unless ``freezes=False``) freezes to rows.
+
+    Implicit rows: ``0 <= t <= duration`` (origin ``time:ID``), the parameter's
+    range for ``v`` (``value:ID``), and ``t[k+1] - t[k] >= min_gap`` within each
+    parameter (``order:A<B``). Freezes give ``x = value`` (``frozen:ID.t``).
+    """
+    variables = model.variables
+    index = {n: i for i, n in enumerate(variables)}
+    one = Fraction(1)
+    rows: list[Row] = []
+    for c in model.control_points:
+        p = model.parameter[c.parameter]
+        rows.append(Row(((index[f"{c.id}.t"], one),), Fraction(0), model.duration,
+                        f"time:{c.id}", Source.IMPLICIT))
+        rows.append(Row(((index[f"{c.id}.v"], one),), p.lo, p.hi, f"value:{c.id}",
+                        Source.IMPLICIT))
+    gap = model.gap
+    for cps in model.cps_by_parameter.values():
+        for a, b in itertools.pairwise(cps):
+            ia, ib = index[f"{a.id}.t"], index[f"{b.id}.t"]
+            terms: tuple[tuple[int, Fraction], ...] = (
+                ((ia, -one), (ib, one)) if ia < ib else ((ib, one), (ia, -one)))
+            rows.append(Row(terms, gap, None, f"order:{a.id}<{b.id}", Source.IMPLICIT))
+    for con in model.constraints:
+        for spec in con.row_specs(gap):
+            terms = tuple(sorted((index[n], c) for n, c in spec.terms))
+            rows.append(Row(terms, spec.lo, spec.hi, con.id, Source.CONSTRAINT, con.TYPE))
+    if freezes:
+        values = model.assignment()
+        for name in sorted(model.frozen_variables, key=index.__getitem__):
+            rows.append(Row(((index[name], one),), values[name], values[name], f"frozen:{name}",
+                            Source.FROZEN))
+    return LinearSystem(variables, tuple(rows))

@@ -1,0 +1,196 @@
+"""The exact linear form every backend consumes.
+
+A :class:`LinearSystem` is a list of rows ``lo <= sum(c_k * x_k) <= hi`` over
+named variables (``ID.t``, ``ID.v``) with ``Fraction`` coefficients; ``None`` is an
+infinite end. Each row carries its *origin*: the user constraint's id, or a
+readable name for an implicit row (``time:ly1``, ``order:ly0<ly1``,
+``frozen:ly0.t``). A backend lowers this system to its own form; nothing in the
+system knows any solver.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from enum import StrEnum
+from fractions import Fraction
+from functools import cached_property
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import numpy as np
+    import numpy.typing as npt
+
+
+class Shape(StrEnum):
+    """The shape of a row, which decides what a propagator can do with it exactly."""
+
+    BOUND = "bound"  # one variable
+    DIFFERENCE = "difference"  # c*(x - y): a shortest-path edge
+    LINEAR = "linear"  # anything else
+
+
+class Source(StrEnum):
+    """What produced a row: a user constraint, an implicit rule, a freeze or a fixing."""
+
+    CONSTRAINT = "constraint"
+    IMPLICIT = "implicit"
+    FROZEN = "frozen"
+    FIXED = "fixed"
+
+
+@dataclass(frozen=True, slots=True)
+class Row:
+    """``lo <= sum(c * x[i] for i, c in terms) <= hi``; ``terms`` sorted by variable index."""
+
+    terms: tuple[tuple[int, Fraction], ...]
+    lo: Fraction | None
+    hi: Fraction | None
+    origin: str
+    source: Source = Source.CONSTRAINT
+    kind: str = ""  # the constraint type that produced it ("speed", "relative_value", ...)
+
+    @property
+    def shape(self) -> Shape:
+        if len(self.terms) == 1:
+            return Shape.BOUND
+        if len(self.terms) == 2 and self.terms[0][1] == -self.terms[1][1]:
+            return Shape.DIFFERENCE
+        return Shape.LINEAR
+
+    def value(self, x: Mapping[int, Fraction] | list[Fraction]) -> Fraction:
+        return sum((c * x[i] for i, c in self.terms), Fraction(0))
+
+    def violation(self, value: Fraction) -> Fraction:
+        """How far ``value`` lies outside ``[lo, hi]`` (0 when inside)."""
+        if self.lo is not None and value < self.lo:
+            return self.lo - value
+        if self.hi is not None and value > self.hi:
+            return value - self.hi
+        return Fraction(0)
+
+
+@dataclass(frozen=True, slots=True)
+class RowSpec:
+    """A row before variables are numbered: terms by variable name."""
+
+    terms: tuple[tuple[str, Fraction], ...]
+    lo: Fraction | None
+    hi: Fraction | None
+
+
+def make_row(terms: Mapping[str, Fraction] | Iterable[tuple[str, Fraction]],
+             lo: Fraction | None, hi: Fraction | None) -> RowSpec:
+    """Merge repeated variables and drop zero coefficients."""
+    merged: dict[str, Fraction] = {}
+    items = terms.items() if isinstance(terms, Mapping) else terms
+    for name, c in items:
+        merged[name] = merged.get(name, Fraction(0)) + c
+    return RowSpec(tuple((n, c) for n, c in merged.items() if c != 0), lo, hi)
+
+
+@dataclass(frozen=True)
+class CSR:
+    """Float lowering of a system: a sparse matrix in CSR form plus row bounds (±inf)."""
+
+    indptr: npt.NDArray[np.int64]
+    indices: npt.NDArray[np.int64]
+    data: npt.NDArray[np.float64]
+    lo: npt.NDArray[np.float64]
+    hi: npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class LinearSystem:
+    """Rows over numbered variables; ``variables[i]`` is the name of variable ``i``."""
+
+    variables: tuple[str, ...]
+    rows: tuple[Row, ...]
+
+    @cached_property
+    def index(self) -> dict[str, int]:
+        return {name: i for i, name in enumerate(self.variables)}
+
+    @cached_property
+    def shapes(self) -> frozenset[Shape]:
+        """The row shapes present: what a backend must accept to take this system."""
+        return frozenset(r.shape for r in self.rows)
+
+    @cached_property
+    def kinds(self) -> frozenset[str]:
+        return frozenset(r.kind for r in self.rows if r.kind)
+
+    @property
+    def is_difference_only(self) -> bool:
+        return Shape.LINEAR not in self.shapes
+
+    def with_fixed(self, fixed: Mapping[str, Fraction]) -> LinearSystem:
+        """This system plus ``x = value`` rows (origin ``fixed:NAME``) for the assignment."""
+        extra = []
+        for name, value in fixed.items():
+            i = self.index[name]
+            extra.append(Row(((i, Fraction(1)),), value, value, f"fixed:{name}", Source.FIXED))
+        return LinearSystem(self.variables, self.rows + tuple(extra))
+
+    def without(self, origins: Iterable[str]) -> LinearSystem:
+        """This system with every row of the given origins dropped."""
+        drop = set(origins)
+        return LinearSystem(self.variables, tuple(r for r in self.rows if r.origin not in drop))
+
+    def only(self, origins: Iterable[str]) -> LinearSystem:
+        """Just the rows of the given origins (for conflict re-checks)."""
+        keep = set(origins)
+        return LinearSystem(self.variables, tuple(r for r in self.rows if r.origin in keep))
+
+    @cached_property
+    def origins(self) -> tuple[str, ...]:
+        """Every origin once, in row order."""
+        return tuple(dict.fromkeys(r.origin for r in self.rows))
+
+    @cached_property
+    def csr(self) -> CSR:
+        """The float lowering shared by the numeric backends (built once per system)."""
+        import numpy as np
+
+        n = len(self.rows)
+        indptr = np.zeros(n + 1, dtype=np.int64)
+        lengths = np.fromiter((len(r.terms) for r in self.rows), dtype=np.int64, count=n)
+        np.cumsum(lengths, out=indptr[1:])
+        total = int(indptr[-1])
+        indices = np.fromiter((i for r in self.rows for i, _ in r.terms), dtype=np.int64,
+                              count=total)
+        data = np.fromiter((float(c) for r in self.rows for _, c in r.terms), dtype=np.float64,
+                           count=total)
+        lo = np.fromiter((-np.inf if r.lo is None else float(r.lo) for r in self.rows),
+                         dtype=np.float64, count=n)
+        hi = np.fromiter((np.inf if r.hi is None else float(r.hi) for r in self.rows),
+                         dtype=np.float64, count=n)
+        return CSR(indptr, indices, data, lo, hi)
+
+
+@dataclass(frozen=True, slots=True)
+class Violation:
+    """One origin (constraint id or implicit row) that an assignment breaks, and by how much."""
+
+    origin: str
+    amount: Fraction
+    source: Source
+
+
+def evaluate(system: LinearSystem, assignment: Mapping[str, Fraction],
+             tolerance: Fraction = Fraction(0)) -> list[Violation]:
+    """Every origin whose rows ``assignment`` violates by more than ``tolerance``, exactly.
+
+    This is the single evaluator of the package: the exact checker, ``check`` and
+    the session all call it. The amount is the largest violation over the
+    origin's rows, in the row's own units.
+    """
+    x = [assignment[name] for name in system.variables]
+    worst: dict[str, Violation] = {}
+    for row in system.rows:
+        amount = row.violation(row.value(x))
+        if amount > tolerance:
+            prev = worst.get(row.origin)
+            if prev is None or amount > prev.amount:
+                worst[row.origin] = Violation(row.origin, amount, row.source)
+    return list(worst.values())

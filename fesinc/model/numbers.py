@@ -1,0 +1,99 @@
+"""Exact numbers: the model holds every time, value and bound as a ``Fraction``.
+
+A JSON number means its exact decimal value (``0.1`` is 1/10); a string holds an
+exact rational (``"9/10"``). Floats given through the API are read the way they
+print (``0.1`` -> 1/10), which is what a person typing them means.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from decimal import Decimal
+from fractions import Fraction
+
+from fesinc.errors import ModelError
+
+NumberLike = int | float | str | Fraction | Decimal
+
+_RATIONAL = re.compile(r"^\s*[-+]?(\d+(\.\d*)?|\.\d+)([eE][-+]?\d+)?(\s*/\s*\d+)?\s*$")
+
+
+def to_fraction(value: object, where: str = "value") -> Fraction:
+    """Convert a number-like to an exact ``Fraction``, rejecting NaN, infinities and bools."""
+    if isinstance(value, bool):
+        raise ModelError(f"expected a number, got {value!r}", where=where)
+    if isinstance(value, Fraction):
+        return value
+    if isinstance(value, int):
+        return Fraction(value)
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise ModelError(f"expected a finite number, got {value!r}", where=where)
+        return Fraction(repr(value))
+    if isinstance(value, Decimal):
+        if not value.is_finite():
+            raise ModelError(f"expected a finite number, got {value!r}", where=where)
+        return Fraction(value)
+    if isinstance(value, str):
+        if not _RATIONAL.match(value):
+            raise ModelError(f"expected a number or a rational like \"9/10\", got {value!r}",
+                             where=where)
+        if "/" in value:
+            num, den = value.split("/")
+            d = Fraction(den.strip())
+            if d == 0:
+                raise ModelError(f"zero denominator in {value!r}", where=where)
+            return Fraction(num.strip()) / d
+        return Fraction(value.strip())
+    raise ModelError(f"expected a number, got {type(value).__name__} {value!r}", where=where)
+
+
+def is_decimal(value: Fraction) -> bool:
+    """True when ``value`` has a finite decimal expansion (denominator 2^a 5^b)."""
+    d = value.denominator
+    for p in (2, 5):
+        while d % p == 0:
+            d //= p
+    return d == 1
+
+
+def decimal_text(value: Fraction) -> str:
+    """The exact decimal text of a terminating fraction (``is_decimal`` must hold)."""
+    if value.denominator == 1:
+        return str(value.numerator)
+    d = value.denominator
+    k = 0
+    while 10**k % d:
+        k += 1
+    scaled = value.numerator * (10**k // d)
+    sign = "-" if scaled < 0 else ""
+    digits = str(abs(scaled)).rjust(k + 1, "0")
+    return f"{sign}{digits[:-k]}.{digits[-k:]}".rstrip("0").rstrip(".")
+
+
+def fraction_text(value: Fraction) -> str:
+    """Human text: exact decimal where it terminates, else ``p/q``."""
+    return decimal_text(value) if is_decimal(value) else f"{value.numerator}/{value.denominator}"
+
+
+def simplest_between(lo: Fraction, hi: Fraction) -> Fraction:
+    """The rational with the smallest denominator in ``[lo, hi]`` (Stern–Brocot descent).
+
+    Used to turn a float solver's answer into the exact value it stands for
+    (0.7999999999999998 with a tolerance of 1e-9 becomes 4/5).
+    """
+    if lo > hi:
+        raise ValueError("empty interval")
+    if lo <= 0 <= hi:
+        return Fraction(0)
+    if hi < 0:
+        return -simplest_between(-hi, -lo)
+    fl = lo.numerator // lo.denominator
+    if Fraction(fl) == lo:
+        return Fraction(fl)
+    if fl + 1 <= hi:
+        return Fraction(fl + 1)
+    # lo and hi share the integer part fl: recurse on the reciprocals of the fractional parts
+    rest = simplest_between(1 / (hi - fl), 1 / (lo - fl))
+    return fl + 1 / rest
