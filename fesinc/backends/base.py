@@ -33,8 +33,11 @@ class DomainKind(StrEnum):
 
 
 class Status(StrEnum):
+    """``UNKNOWN``: an outer backend that neither refuted the system nor found a witness."""
+
     FEASIBLE = "feasible"
     INFEASIBLE = "infeasible"
+    UNKNOWN = "unknown"
 
 
 @dataclass(frozen=True, slots=True)
