@@ -21,6 +21,7 @@ class ModelError(FesincError, ValueError):
 
     def __init__(self, message: str, *, where: str | None = None) -> None:
         self.where = where
+        self.reason = message
         super().__init__(f"{where}: {message}" if where else message)
 
 

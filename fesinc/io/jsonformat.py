@@ -140,16 +140,16 @@ def _parse_constraint(r: _Reader, node: Any, path: str,
                       ) -> tuple[dict[str, Any], type[Constraint]]:
     if not isinstance(node, dict):
         raise r.fail(path, f"expected an object, got {_kind(node)}")
+    cid = node.get("id")
+    if cid is not None:
+        path = f"{path} ({r.string(cid, f'{path}.id')})"
     ctype = node.get("type")
     if ctype is None:
         raise r.fail(path, "missing field 'type'")
     if not isinstance(ctype, str) or ctype not in CONSTRAINT_TYPES:
-        raise r.fail(f"{path}.type", f"unknown constraint type {ctype!r} (known: "
+        raise r.fail(f"{path}.type", f"unknown constraint type {_kind(ctype)} (known: "
                      f"{', '.join(CONSTRAINT_TYPES)})")
     cls = CONSTRAINT_TYPES[ctype]
-    cid = node.get("id")
-    if cid is not None:
-        path = f"{path} ({r.string(cid, f'{path}.id')})"
     fields: dict[str, Any] = {}
     if cls in (TimeRange, ValueRange):
         r.obj(node, path, ("type", "cp", "in"), ("id",))
@@ -227,6 +227,7 @@ def _parse_model(r: _Reader, doc: Any, path: str, embedded: bool = False) -> Mod
     fps = r.number(doc.get("fps", 25), f"{path}.fps")
     min_gap = None if doc.get("min_gap") is None else r.number(doc["min_gap"], f"{path}.min_gap")
 
+    places: dict[str, str] = {}
     params: list[Parameter] = []
     for k, node in enumerate(r.array(doc["parameters"], f"{path}.parameters")):
         p = f"{path}.parameters[{k}]"
@@ -252,6 +253,7 @@ def _parse_model(r: _Reader, doc: Any, path: str, embedded: bool = False) -> Mod
         p = f"{path}.control_points[{k}]"
         r.obj(node, p, ("id", "parameter", "t", "v"))
         cid = r.string(node["id"], f"{p}.id")
+        places.setdefault(f"control point '{cid}'", f"{p} ({cid})")
         cps.append(_build(r, f"{p} ({cid})", ControlPoint,
                           id=cid, parameter=r.string(node["parameter"], f"{p}.parameter"),
                           t=r.number(node["t"], f"{p}.t"), v=r.number(node["v"], f"{p}.v")))
@@ -268,10 +270,13 @@ def _parse_model(r: _Reader, doc: Any, path: str, embedded: bool = False) -> Mod
         if "id" not in fields:
             fields["id"] = _generated_id(cls, fields, taken)
             taken.add(fields["id"])
+        places.setdefault(f"constraint '{fields['id']}'", f"{p} ({fields['id']})")
         constraints.append(_build(r, f"{p} ({fields['id']})", cls, **fields))
 
     frozen = tuple(r.string(x, f"{path}.frozen[{k}]")
                    for k, x in enumerate(r.array(doc.get("frozen", []), f"{path}.frozen")))
+    for k, entry in enumerate(frozen):
+        places.setdefault(f"frozen '{entry}'", f"{path}.frozen[{k}]")
     strategy = Strategy()
     if "strategy" in doc:
         p = f"{path}.strategy"
@@ -288,6 +293,7 @@ def _parse_model(r: _Reader, doc: Any, path: str, embedded: bool = False) -> Mod
     for k, node in enumerate(r.array(doc.get("instances", []), f"{path}.instances")):
         p = f"{path}.instances[{k}]"
         r.obj(node, p, ("name", "block", "at", "control_points"), ("constraints",))
+        places.setdefault(f"instance '{node['name']}'", p)
         instances.append(BlockInstance(
             name=r.string(node["name"], f"{p}.name"), block=r.string(node["block"], f"{p}.block"),
             at=r.number(node["at"], f"{p}.at"),
@@ -297,19 +303,34 @@ def _parse_model(r: _Reader, doc: Any, path: str, embedded: bool = False) -> Mod
                               enumerate(r.array(node.get("constraints", []), f"{p}.constraints")))))
     blocks = tuple(_parse_model(r, b, f"{path}.blocks[{k}]", embedded=True)
                    for k, b in enumerate(r.array(doc.get("blocks", []), f"{path}.blocks")))
-    model: Model = _build(r, path, Model, name=name, kind=kind, duration=duration, fps=fps,
+    model: Model = _build(r, path, Model, places, name=name, kind=kind, duration=duration, fps=fps,
                           min_gap=min_gap, parameters=tuple(params), control_points=tuple(cps),
                           constraints=tuple(constraints), frozen=frozen, strategy=strategy,
                           instances=tuple(instances), blocks=blocks)
     return model
 
 
-def _build(r: _Reader, path: str, make: Callable[..., Any], **fields: Any) -> Any:
-    """Run a model constructor, turning its ``ModelError`` into a ``FormatError`` at ``path``."""
+def _build(r: _Reader, path: str, make: Callable[..., Any],
+           places: Mapping[str, str] | None = None, **fields: Any) -> Any:
+    """Run a model constructor, turning its ``ModelError`` into a ``FormatError``.
+
+    The error's ``where`` (``constraint 'c3'``, ``frozen 'x'``...) is translated to its
+    JSON path through ``places``; without a match the error stands at ``path``.
+    """
     try:
         return make(**fields)
     except ModelError as exc:
-        raise r.fail(path, str(exc)) from None
+        if places is None:
+            raise r.fail(path, exc.reason) from None
+        where = places.get(exc.where or "")
+        if where is None:
+            where = f"{path}.{exc.where}" if exc.where in _TOP_FIELDS else path
+            raise r.fail(where, str(exc) if where == path and exc.where else exc.reason) from None
+        raise r.fail(where, exc.reason) from None
+
+
+_TOP_FIELDS = {"duration", "fps", "min_gap", "parameters", "control_points", "constraints",
+               "frozen", "strategy.order", "kind"}
 
 
 def parse_json_text(text: str, source: str) -> Any:
@@ -320,9 +341,33 @@ def parse_json_text(text: str, source: str) -> Any:
         raise FormatError(f"malformed JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}",
                           file=source) from None
     except ValueError as exc:
-        raise FormatError(str(exc), file=source) from None
+        raise FormatError(f"{_constant_position(text)}{exc} (numbers must be finite)",
+                          file=source) from None
     except RecursionError:
         raise FormatError("JSON nested too deeply", file=source) from None
+
+
+def _constant_position(text: str) -> str:
+    """``line L, column C: `` of the first bare NaN/Infinity token outside strings."""
+    in_string = escaped = False
+    line, col = 1, 1
+    for k, ch in enumerate(text):
+        if in_string:
+            if escaped:
+                escaped = False
+            elif ch == "\\":
+                escaped = True
+            elif ch == '"':
+                in_string = False
+        elif ch == '"':
+            in_string = True
+        elif text.startswith(("NaN", "Infinity", "-Infinity"), k):
+            return f"line {line}, column {col}: "
+        if ch == "\n":
+            line, col = line + 1, 1
+        else:
+            col += 1
+    return ""
 
 
 def loads(text: str, source: str = "<string>") -> Model:

@@ -135,8 +135,8 @@ class Model:
                 raise ModelError(f"duplicate control point id '{cp.id}'", where="control_points")
             ids.add(cp.id)
             if cp.parameter not in names:
-                raise ModelError(f"control point '{cp.id}' is on unknown parameter "
-                                 f"'{cp.parameter}'", where=f"control point '{cp.id}'")
+                raise ModelError(f"control point is on unknown parameter '{cp.parameter}'",
+                                 where=f"control point '{cp.id}'")
         for pname, cps in self.cps_by_parameter.items():
             for a, b in itertools.pairwise(cps):
                 if a.t == b.t:
@@ -157,7 +157,10 @@ class Model:
                     raise ModelError(f"names unknown control point '{ref}'",
                                      where=f"constraint '{c.id}'")
         for entry in self.frozen:
-            ref = split_variable(entry)[0] if "." in entry else entry
+            try:
+                ref = split_variable(entry)[0] if "." in entry else entry
+            except ModelError as exc:
+                raise ModelError(exc.reason, where=f"frozen '{entry}'") from None
             if ref not in ids:
                 raise ModelError(f"freezes unknown control point '{ref}'",
                                  where=f"frozen '{entry}'")
@@ -165,7 +168,11 @@ class Model:
             raise ModelError("an entry appears twice", where="frozen")
         if isinstance(self.strategy.order, tuple):
             for name in self.strategy.order:
-                if split_variable(name)[0] not in ids:
+                try:
+                    ref = split_variable(name)[0]
+                except ModelError as exc:
+                    raise ModelError(exc.reason, where="strategy.order") from None
+                if ref not in ids:
                     raise ModelError(f"order names unknown variable '{name}'",
                                      where="strategy.order")
         for inst in self.instances:

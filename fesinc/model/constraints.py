@@ -27,7 +27,7 @@ def split_variable(name: str) -> tuple[str, str]:
     """``"ly1.t"`` -> ``("ly1", "t")``; raises ``ModelError`` for anything else."""
     cp, dot, coord = name.rpartition(".")
     if not dot or not cp or coord not in ("t", "v"):
-        raise ModelError(f"{name!r} is not a variable: write ID.t or ID.v", where=name)
+        raise ModelError(f"{name!r} is not a variable: write ID.t or ID.v")
     return cp, coord
 
 
@@ -301,7 +301,10 @@ class Linear(Constraint):
             raise ModelError("linear constraint has no terms", where=self._where())
         seen = set()
         for name, c in self.terms:
-            split_variable(name)
+            try:
+                split_variable(name)
+            except ModelError as exc:
+                raise ModelError(exc.reason, where=self._where()) from None
             if name in seen:
                 raise ModelError(f"variable {name} appears twice", where=self._where())
             seen.add(name)
