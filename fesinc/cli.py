@@ -1,0 +1,600 @@
+"""The ``fesinc`` command: check, domains, solve, insert, plot, schema, backends.
+
+Exit codes, for every command: 0 success; 1 a "no" (constraints inconsistent, animation
+violating them, an insertion refused); 2 bad input or usage, with ONE line on stderr
+``error: <file>: <json path | constraint id | option>: <what>`` and never a traceback
+(``fesinc --debug ...`` prints one).
+
+Adding commands from another module (``fesinc/interop/cli.py``, ``fesinc/editor/cli.py``)::
+
+    # fesinc/interop/cli.py
+    from pathlib import Path
+    from typing import Annotated
+
+    import typer
+
+    from fesinc.cli_support import BackendOption, JsonOption, load_model, print_json, progress
+
+    def register(app: typer.Typer) -> None:
+        @app.command("export")
+        def export(file: Path, out: Annotated[Path, typer.Option("-o", "--out")],
+                   backend: BackendOption = None, as_json: JsonOption = False) -> None:
+            \"\"\"One line of help.\"\"\"
+            model = load_model(file)          # errors now name FILE
+            with progress("exporting", quiet=as_json):
+                ...                           # raise FesincError subclasses on bad input
+            fesinc.io.atomic_write(out, data) # never a half-written file
+
+:func:`main` imports those modules if they exist and calls ``register(app)``. Commands
+need no error handling of their own: the root group (:class:`fesinc.cli_support.FesincGroup`)
+maps ``FesincError`` -> exit 2, ``InconsistentError`` -> exit 1 (``refused: ...``),
+anything else -> exit 2 ``error: internal error ...``. Raise :class:`typer.Exit` for other
+exit codes; print machine output with :func:`fesinc.cli_support.print_json`, remarks for
+people with :func:`fesinc.cli_support.note` (stderr). A sub-app added with
+``app.add_typer`` is covered too; an app of your own can use the decorator
+:func:`fesinc.cli_support.handle_errors`.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+from collections.abc import Iterable, Sequence
+from dataclasses import replace
+from fractions import Fraction
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Any
+
+import typer
+
+from fesinc.cli_support import (
+    BackendOption,
+    FesincGroup,
+    JsonOption,
+    json_number,
+    load_model,
+    note,
+    output_path,
+    parse_number,
+    print_json,
+    progress,
+    set_debug,
+)
+from fesinc.errors import FormatError, InconsistentError
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+    from fesinc.api import CheckReport
+    from fesinc.backends.base import Domains
+    from fesinc.model.animation import Model
+    from fesinc.model.linear import Violation
+
+PLUGIN_MODULES = ("fesinc.interop.cli", "fesinc.editor.cli")
+
+app = typer.Typer(
+    cls=FesincGroup,
+    name="fesinc",
+    help="Constraint-based facial animation editing: check, solve and plot animations "
+         "whose dynamics are sculpted by constraints.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+
+
+def _version(value: bool) -> None:
+    if value:
+        from fesinc import __version__
+
+        sys.stdout.write(f"fesinc {__version__}\n")
+        raise typer.Exit(0)
+
+
+@app.callback()
+def _root(
+    version: Annotated[bool, typer.Option(
+        "--version", callback=_version, is_eager=True, help="Print the version and exit.")
+    ] = False,
+    debug: Annotated[bool, typer.Option(
+        "--debug", help="On an error, print the Python traceback too.")] = False,
+) -> None:
+    """Constraint-based facial animation editing (expression sculpturing)."""
+    set_debug(debug)
+
+
+# --- text helpers ------------------------------------------------------------------------------
+
+def _console() -> Console:
+    from rich.console import Console
+
+    return Console(highlight=False, soft_wrap=False)
+
+
+def short(x: Fraction | None, *, infinite: str = "∞") -> str:
+    """A number for people: the exact decimal or ``p/q`` when short, else 6 digits."""
+    from fesinc.model.numbers import fraction_text
+
+    if x is None:
+        return infinite
+    text = fraction_text(x)
+    return text if len(text) <= 9 else f"{float(x):.6g}"
+
+
+def _time_origin(origin: str, model: Model) -> bool:
+    if origin.startswith(("time:", "order:")) or origin.endswith(".t"):
+        return True
+    c = model.constraint.get(origin)
+    return c is not None and c.TYPE in ("time_range", "duration")
+
+
+def describe_origin(model: Model, origin: str) -> str:
+    """A readable sentence for a row origin: a user constraint's own ``describe()``, or
+    what an implicit row (``time:``, ``value:``, ``order:``, ``frozen:``, ``fixed:``) says."""
+    c = model.constraint.get(origin)
+    if c is not None:
+        return c.describe()
+    kind, _, rest = origin.partition(":")
+    if kind == "time" and rest in model.cp:
+        return f"{rest} lies within the animation, 0 to {short(model.duration)} s"
+    if kind == "value" and rest in model.cp:
+        p = model.parameter[model.cp[rest].parameter]
+        return f"{rest} stays within {p.name}'s range {short(p.lo)} to {short(p.hi)}"
+    if kind == "order":
+        a, _, b = rest.partition("<")
+        return f"{a} comes at least {short(model.gap)} s before {b} (same parameter)"
+    if kind in ("frozen", "fixed"):
+        cp, _, coord = rest.rpartition(".")
+        what = "time" if coord == "t" else "value"
+        current = model.cp.get(cp)
+        at = ""
+        if current is not None:
+            at = f" at {short(current.t if coord == 't' else current.v)}"
+        return f"{cp}'s {what} is {kind}{at}"
+    return origin
+
+
+def _origin_label(model: Model, origin: str) -> str:
+    c = model.constraint.get(origin)
+    return f"{origin} ({c.TYPE})" if c is not None else origin
+
+
+# --- check -------------------------------------------------------------------------------------
+
+def _print_report(model: Model, file: Path, report: CheckReport) -> None:
+    from rich.markup import escape
+
+    con = _console()
+    n_c, n_cp = len(model.constraints), len(model.control_points)
+    con.print(escape(f"{file}: {n_cp} control points, {n_c} constraints, "
+                     f"{len(model.frozen)} freezes (backend {report.backend})"))
+    if report.satisfied:
+        con.print("[green]✓[/] the constraints are consistent and the animation satisfies "
+                  "all of them")
+        return
+    violated = sorted(report.violated, key=lambda v: (-v.amount, v.origin))
+    con.print(f"[red]✗[/] the animation violates {len(violated)} "
+              f"constraint{'s' if len(violated) != 1 else ''}:")
+    for v in violated:
+        con.print("  • " + escape(_violation_line(model, v)))
+    if report.consistent:
+        con.print("[green]✓[/] the constraints are consistent: "
+                  + escape(f"`fesinc solve {file}` finds an animation that satisfies them"))
+    elif report.conflict:
+        con.print(f"[red]✗[/] the constraints are inconsistent; these "
+                  f"{len(report.conflict)} conflict:")
+        for origin in report.conflict:
+            con.print("  • " + escape(f"{_origin_label(model, origin)}: "
+                                      f"{describe_origin(model, origin)}"))
+    else:
+        con.print(escape(f"✗ the constraints are inconsistent (backend {report.backend} "
+                         "cannot say which conflict; try --backend lp or cpsat)"))
+
+
+def _violation_line(model: Model, v: Violation) -> str:
+    unit = " s" if _time_origin(v.origin, model) else ""
+    return (f"{_origin_label(model, v.origin)}: {describe_origin(model, v.origin)} "
+            f"— off by {short(v.amount)}{unit}")
+
+
+@app.command()
+def check(
+    file: Annotated[Path, typer.Argument(help="The animation file (JSON).", show_default=False)],
+    backend: BackendOption = None,
+    as_json: JsonOption = False,
+) -> None:
+    """Are the constraints consistent, and does the animation satisfy them?
+
+    Exit 0: consistent and satisfied; 1: inconsistent or violated; 2: bad input.
+    """
+    from fesinc.api import check as run_check
+
+    model = load_model(file)
+    with progress(f"checking {file}", quiet=as_json):
+        report = run_check(model, backend)
+    if as_json:
+        print_json(report.to_json())
+    else:
+        _print_report(model, file, report)
+    if not (report.consistent and report.satisfied):
+        raise typer.Exit(1)
+
+
+# --- domains -----------------------------------------------------------------------------------
+
+def _compute_domains(model: Model, file: Path, backend: str | None, quiet: bool) -> Domains:
+    from fesinc.api import domains as run_domains
+
+    with progress(f"computing the domains of {len(model.variables)} variables in {file}",
+                  quiet=quiet):
+        return run_domains(model, backend)
+
+
+def _inconsistent_report(model: Model, d: Domains) -> CheckReport:
+    """The ``check`` answer for a model whose domains came back empty (no second solve)."""
+    from fesinc.api import CheckReport
+    from fesinc.model.linear import evaluate
+
+    violated = tuple(evaluate(model.system, model.assignment()))
+    return CheckReport(False, not violated, violated, d.conflict, d.backend)
+
+
+def domains_json(model: Model, d: Domains) -> dict[str, Any]:
+    """The ``fesinc domains --json`` document."""
+    out: dict[str, Any] = {}
+    for cp in model.control_points:
+        out[cp.id] = {k: [json_number(end) for end in d.bounds[f"{cp.id}.{k}"]]
+                      for k in ("t", "v")}
+    return {"backend": d.backend, "kind": d.kind.value, "domains": out}
+
+
+def _print_domains(model: Model, file: Path, d: Domains) -> None:
+    from rich.markup import escape
+    from rich.table import Table
+
+    con = _console()
+    tol = f", tolerance {short(d.tolerance)}" if d.tolerance else ""
+    con.print(escape(f"{file}: domains from backend {d.backend} ({d.kind.value}{tol})"))
+    frozen = model.frozen_variables
+    for p in model.parameters:
+        cps = model.cps_by_parameter.get(p.name, ())
+        table = Table(title=escape(f"{p.name}  range {short(p.lo)} … {short(p.hi)}"),
+                      title_justify="left", title_style="bold")
+        for col, justify in (("CP", "left"), ("t", "right"), ("t domain", "center"),
+                             ("v", "right"), ("v domain", "center"), ("frozen", "left")):
+            table.add_column(col, justify=justify)  # type: ignore[arg-type]
+        for cp in cps:
+            marks = [k for k in ("t", "v") if f"{cp.id}.{k}" in frozen]
+            cells = [escape(cp.id)]
+            for k, value in (("t", cp.t), ("v", cp.v)):
+                lo, hi = d.bounds[f"{cp.id}.{k}"]
+                cells += [short(value), f"[{short(lo, infinite='-∞')}, {short(hi)}]"]
+            cells.append(" ".join(marks))
+            table.add_row(*(escape(c) if i else c for i, c in enumerate(cells)))
+        if not cps:
+            table.add_row("(no control points)", "", "", "", "", "")
+        con.print(table)
+
+
+@app.command()
+def domains(
+    file: Annotated[Path, typer.Argument(help="The animation file (JSON).", show_default=False)],
+    backend: BackendOption = None,
+    as_json: JsonOption = False,
+) -> None:
+    """The domain of every control point: where each coordinate may go.
+
+    Whatever value is picked inside a domain, the rest of the animation can be
+    re-adjusted so that every constraint holds. Exit 1 (with the ``check`` answer)
+    when the constraints are inconsistent.
+    """
+    model = load_model(file)
+    d = _compute_domains(model, file, backend, as_json)
+    if not d.feasible and not d.bounds:
+        report = _inconsistent_report(model, d)
+        if as_json:
+            print_json(report.to_json())
+        else:
+            _print_report(model, file, report)
+        raise typer.Exit(1)
+    if as_json:
+        print_json(domains_json(model, d))
+    else:
+        _print_domains(model, file, d)
+
+
+# --- solve -------------------------------------------------------------------------------------
+
+def _strategy(model: Model, order: str | None, value: str | None, seed: int | None) -> Any:
+    from fesinc import strategies
+
+    base = model.strategy
+    new_order: str | tuple[str, ...] = base.order
+    if order is not None:
+        names = [part.strip() for part in order.split(",") if part.strip()]
+        if len(names) == 1 and "." not in names[0]:
+            if names[0] not in strategies.orders():
+                raise FormatError(f"unknown order '{names[0]}' (known: "
+                                  f"{', '.join(strategies.orders())}, or a comma-separated "
+                                  "list of variables such as ly1.t,ly1.v)", path="--order")
+            new_order = names[0]
+        else:
+            new_order = tuple(names)
+    if value is not None and value not in strategies.values():
+        raise FormatError(f"unknown value choice '{value}' (known: "
+                          f"{', '.join(strategies.values())})", path="--value")
+    try:
+        return replace(base, order=new_order, value=value or base.value,
+                       seed=base.seed if seed is None else seed)
+    except ValueError as exc:
+        raise FormatError(str(exc), path="--order") from None
+
+
+def _write_model(model: Model, out: Path | None) -> None:
+    from fesinc.io import dumps
+    from fesinc.io.atomic import atomic_write
+
+    text = dumps(model)
+    if out is None:
+        sys.stdout.write(text)
+        sys.stdout.flush()
+    else:
+        atomic_write(out, text)
+
+
+def _ensure_checks(model: Model, what: str) -> None:
+    """Refuse to write a model whose animation does not check exactly (the output of
+    ``solve``/``insert`` is promised to pass ``fesinc check``)."""
+    from fesinc.errors import BackendFailedError
+    from fesinc.model.linear import evaluate
+
+    bad = evaluate(model.system, model.assignment())
+    if bad:
+        worst = ", ".join(f"{v.origin} by {short(v.amount)}" for v in bad[:5])
+        raise BackendFailedError(f"{what} produced an animation that does not check: {worst}")
+
+
+OutOption = Annotated[Path | None, typer.Option(
+    "-o", "--out", metavar="OUT", show_default=False,
+    help="Write here (atomically) instead of stdout.")]
+
+
+@app.command()
+def solve(
+    file: Annotated[Path, typer.Argument(help="The animation file (JSON).", show_default=False)],
+    out: OutOption = None,
+    backend: BackendOption = None,
+    order: Annotated[str | None, typer.Option(
+        "--order", metavar="NAME", show_default=False,
+        help="Variable order (see the strategies), or a comma-separated list of variables; "
+             "default: the file's strategy.")] = None,
+    value: Annotated[str | None, typer.Option(
+        "--value", metavar="NAME", show_default=False,
+        help="Value choice (closest, min, max, middle, random...); default: the file's.")
+    ] = None,
+    seed: Annotated[int | None, typer.Option(
+        "--seed", metavar="N", show_default=False,
+        help="Seed of the random value choice; default: the file's.")] = None,
+) -> None:
+    """Re-solve the animation by its strategy and write the complete model file.
+
+    Constraints, freezes and the file's own strategy are kept; the output passes
+    ``fesinc check``. Exit 1 when the constraints are inconsistent.
+    """
+    from fesinc import strategies
+
+    output_path(out)
+    model = load_model(file)
+    strategy = _strategy(model, order, value, seed)
+    with progress(f"solving {len(model.variables)} variables of {file}", quiet=out is None):
+        solved = strategies.solve(model, strategy, backend)
+    solved = replace(solved, strategy=model.strategy)
+    _ensure_checks(solved, "solve")
+    _write_model(solved, out)
+    if out is not None:
+        moved = sum(1 for a, b in zip(model.control_points, solved.control_points, strict=False)
+                    if (a.t, a.v) != (b.t, b.v))
+        note(f"wrote {out} ({moved} of {len(model.control_points)} control points moved)")
+
+
+# --- insert ------------------------------------------------------------------------------------
+
+def _find_block(block: str) -> Model:
+    from fesinc import blocks
+
+    path = Path(block)
+    if path.exists():
+        return blocks.load_block(path)
+    library = blocks.library()
+    if block in library:
+        return blocks.load_block(library[block])
+    known = ", ".join(sorted(library)) or "none"
+    raise FormatError(f"no such file, and no block of that name in the library "
+                      f"(library: {known})", file=block)
+
+
+@app.command()
+def insert(
+    file: Annotated[Path, typer.Argument(help="The animation file (JSON).", show_default=False)],
+    block: Annotated[str, typer.Argument(
+        help="A block file, or the name of a block in the library.", show_default=False)],
+    at: Annotated[str, typer.Option(
+        "--at", metavar="SECONDS", show_default=False,
+        help="Where the block starts, in seconds (exact: 1.5 or \"3/2\").")],
+    prefix: Annotated[str | None, typer.Option(
+        "--prefix", metavar="P", show_default=False,
+        help="Prefix of the inserted ids (default: chosen to be unique).")] = None,
+    out: OutOption = None,
+    backend: BackendOption = None,
+) -> None:
+    """Insert a building block (a file or a library name) at a time.
+
+    Refused (exit 1, the conflict named) when the result would be inconsistent; when
+    the inserted points break a constraint, the animation is re-solved by its strategy.
+    """
+    from fesinc import blocks, strategies
+    from fesinc.api import check as run_check
+
+    output_path(out)
+    start = parse_number(at, "--at")
+    model = load_model(file)
+    the_block = _find_block(block)
+    result = blocks.insert_block(model, the_block, start, prefix=prefix)
+    with progress(f"checking the insertion into {file}", quiet=out is None):
+        report = run_check(result, backend)
+        if not report.consistent:
+            raise InconsistentError(f"inserting block '{block}' at {short(start)} s would make "
+                                    "the constraints inconsistent", conflict=report.conflict)
+        if not report.satisfied:
+            result = replace(strategies.solve(result, None, backend), strategy=result.strategy)
+    _ensure_checks(result, "insert")
+    _write_model(result, out)
+    if out is not None:
+        note(f"wrote {out} ({len(result.control_points) - len(model.control_points)} control "
+             "points inserted)")
+
+
+# --- plot --------------------------------------------------------------------------------------
+
+def _parameter_names(model: Model, chosen: Sequence[str] | None) -> list[str] | None:
+    if not chosen:
+        return None
+    names: list[str] = []
+    for item in chosen:
+        names += [n.strip() for n in item.split(",") if n.strip()]
+    unknown = [n for n in names if n not in model.parameter]
+    if unknown:
+        raise FormatError(f"unknown parameter '{unknown[0]}' (parameters: "
+                          f"{', '.join(p.name for p in model.parameters)})", path="--parameters")
+    return list(dict.fromkeys(names))
+
+
+@app.command()
+def plot(
+    file: Annotated[Path, typer.Argument(help="The animation file (JSON).", show_default=False)],
+    out: Annotated[Path | None, typer.Option(
+        "-o", "--out", metavar="OUT.png|.svg|.pdf", show_default=False,
+        help="The picture to write; default: FILE's name with .png, in this folder.")] = None,
+    backend: BackendOption = None,
+    parameters: Annotated[list[str] | None, typer.Option(
+        "--parameters", "-p", metavar="NAME[,NAME...]", show_default=False,
+        help="Only these parameters (repeat or separate with commas).")] = None,
+) -> None:
+    """Draw the animation with its domains (like the paper's Figure 4) to PNG, SVG or PDF.
+
+    One panel per parameter: the curve through its CPs, each CP's time and value
+    domain as grey bars, frozen CPs and coordinates marked.
+
+    Exit 1 (after drawing the curves without domains) when the constraints are inconsistent.
+    """
+    from fesinc import plot as plotting
+
+    target = out if out is not None else Path(file.with_suffix(".png").name)
+    fmt = plotting.format_for(target)
+    output_path(target)
+    model = load_model(file)
+    names = _parameter_names(model, parameters)
+    d = _compute_domains(model, file, backend, False)
+    inconsistent = not d.feasible and not d.bounds
+    with progress(f"drawing {target}"):
+        data = plotting.render(model, None if inconsistent else d, names, fmt=fmt,
+                               title=f"{model.name or file.name}")
+    from fesinc.io.atomic import atomic_write
+
+    atomic_write(target, data)
+    note(f"wrote {target}")
+    if inconsistent:
+        conflict = ", ".join(d.conflict) or "backend cannot say which"
+        note(f"the constraints are inconsistent (conflicting: {conflict}); drawn without "
+             "domains")
+        raise typer.Exit(1)
+
+
+# --- schema, backends --------------------------------------------------------------------------
+
+@app.command()
+def schema() -> None:
+    """Print the JSON Schema of the file format."""
+    from fesinc.io import schema as the_schema
+
+    print_json(the_schema())
+
+
+def backends_json() -> list[dict[str, Any]]:
+    """Every registered backend: name, domain kind, availability and why not."""
+    from fesinc import backends as registry
+
+    default = registry.default_name()
+    rows = []
+    for reg in registry.registrations():
+        caps = reg.capabilities
+        av = reg.availability()
+        rows.append({"name": reg.name, "kind": caps.domain_kind.value,
+                     "fallback_kind": caps.fallback_kind.value,
+                     "shapes": sorted(s.value for s in caps.shapes),
+                     "explains": caps.explains, "max_variables": caps.max_variables,
+                     "available": av.ok, "reason": av.reason or None,
+                     "default": reg.name == default})
+    return rows
+
+
+@app.command("backends")
+def list_backends(as_json: JsonOption = False) -> None:
+    """List the registered backends: domain kind, and whether each is available (why not)."""
+    from rich.markup import escape
+    from rich.table import Table
+
+    from fesinc import backends as registry
+
+    rows = backends_json()
+    if as_json:
+        print_json(rows)
+        return
+    chosen, source = registry.resolve_name(None)
+    table = Table(title="backends (first available by preference is the default)",
+                  title_justify="left")
+    for col in ("name", "domains", "explains", "limit", "status"):
+        table.add_column(col)
+    for r in rows:
+        kind = r["kind"] if r["kind"] == r["fallback_kind"] else \
+            f"{r['kind']} ({r['fallback_kind']} beyond differences)"
+        status = "[green]available[/]" if r["available"] else \
+            f"[red]unavailable[/]: {escape(str(r['reason']))}"
+        if r["name"] == chosen:
+            status += escape(f"  ← used ({source})")
+        limit = f"≤ {r['max_variables']} variables" if r["max_variables"] else ""
+        table.add_row(escape(r["name"]), escape(kind), "yes" if r["explains"] else "no",
+                      limit, status)
+    _console().print(table)
+
+
+# --- plugins and entry point -------------------------------------------------------------------
+
+def register_plugins(target: typer.Typer, modules: Iterable[str] = PLUGIN_MODULES) -> list[str]:
+    """Call ``register(target)`` of every command module that exists; returns their names.
+
+    A module that cannot be imported (not written yet, an optional dependency missing) is
+    skipped, so the core commands always work; any other failure of it raises.
+    """
+    done = []
+    for name in modules:
+        try:
+            module = importlib.import_module(name)
+        except ImportError:  # not written yet, or an optional dependency of it is missing
+            continue
+        module.register(target)
+        done.append(name)
+    return done
+
+
+register_plugins(app)
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """The console script ``fesinc`` (``argv``: the arguments, default ``sys.argv[1:]``)."""
+    app(args=list(argv) if argv is not None else None, prog_name="fesinc")
+
+
+if __name__ == "__main__":
+    main()
