@@ -246,8 +246,15 @@ class Model:
 
     # --- edits that keep the model valid ------------------------------------------------------
 
-    def with_assignment(self, values: Mapping[str, Fraction]) -> Model:
-        """A copy with some variables set (the CP order follows the new times)."""
+    def with_assignment(self, values: Mapping[str, Fraction], *,
+                        keep_system: bool = False) -> Model:
+        """A copy with some variables set (the CP order follows the new times).
+
+        ``keep_system=True`` hands the compiled system on to the copy instead of
+        compiling it again (about 30 ms at 1000 CPs): only valid when no frozen
+        variable changes and every parameter keeps its CP order, which holds for any
+        assignment that satisfies the order rows (the strategy engine's results).
+        """
         if not values:
             return self
         cps = []
@@ -255,7 +262,10 @@ class Model:
             t = values.get(f"{c.id}.t", c.t)
             v = values.get(f"{c.id}.v", c.v)
             cps.append(c if (t == c.t and v == c.v) else replace(c, t=t, v=v))
-        return replace(self, control_points=tuple(cps))
+        out = replace(self, control_points=tuple(cps))
+        if keep_system and "system" in self.__dict__:
+            out.__dict__["system"] = self.__dict__["system"]
+        return out
 
     def with_constraints(self, constraints: Iterable[Constraint]) -> Model:
         return replace(self, constraints=tuple(constraints))
