@@ -19,7 +19,7 @@ from typing import ClassVar, Protocol, runtime_checkable
 
 from fesinc.errors import BackendFailedError
 from fesinc.model.linear import LinearSystem, Shape, Violation, evaluate
-from fesinc.model.numbers import simplest_between
+from fesinc.model.numbers import simplest_near
 
 NO_FIXED: Mapping[str, Fraction] = {}
 
@@ -176,8 +176,7 @@ def rationalize(values: Mapping[str, float | Fraction], tolerance: Fraction) -> 
     """
     out: dict[str, Fraction] = {}
     for name, x in values.items():
-        fx = Fraction(x)
-        out[name] = fx if tolerance == 0 else simplest_between(fx - tolerance, fx + tolerance)
+        out[name] = Fraction(x) if tolerance == 0 else simplest_near(x, tolerance)
     return out
 
 

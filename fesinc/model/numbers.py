@@ -81,7 +81,8 @@ def simplest_between(lo: Fraction, hi: Fraction) -> Fraction:
     """The rational with the smallest denominator in ``[lo, hi]`` (Stern–Brocot descent).
 
     Used to turn a float solver's answer into the exact value it stands for
-    (0.7999999999999998 with a tolerance of 1e-9 becomes 4/5).
+    (0.7999999999999998 with a tolerance of 1e-9 becomes 4/5). The descent runs
+    on plain integers: float backends snap thousands of values per call.
     """
     if lo > hi:
         raise ValueError("empty interval")
@@ -89,11 +90,42 @@ def simplest_between(lo: Fraction, hi: Fraction) -> Fraction:
         return Fraction(0)
     if hi < 0:
         return -simplest_between(-hi, -lo)
-    fl = lo.numerator // lo.denominator
-    if Fraction(fl) == lo:
-        return Fraction(fl)
-    if fl + 1 <= hi:
-        return Fraction(fl + 1)
-    # lo and hi share the integer part fl: recurse on the reciprocals of the fractional parts
-    rest = simplest_between(1 / (hi - fl), 1 / (lo - fl))
-    return fl + 1 / rest
+    p, q = _simplest(lo.numerator, lo.denominator, hi.numerator, hi.denominator)
+    return Fraction(p, q)
+
+
+def _simplest(a: int, b: int, c: int, d: int) -> tuple[int, int]:
+    """Numerator and denominator of the simplest rational in ``[a/b, c/d]`` (0 < a/b <= c/d).
+
+    Continued fractions: the common integer part, then the reciprocals of the
+    fractional parts (convergents accumulated in ``h``/``k``).
+    """
+    h0, h1, k0, k1 = 0, 1, 1, 0  # convergent matrix [[h1, h0], [k1, k0]]
+    while True:
+        fl = a // b
+        if fl * b == a or (fl + 1) * d <= c:
+            term = fl if fl * b == a else fl + 1
+            return term * h1 + h0, term * k1 + k0
+        # lo and hi share the integer part fl: descend on 1/(hi - fl) <= y <= 1/(lo - fl)
+        h0, h1 = h1, fl * h1 + h0
+        k0, k1 = k1, fl * k1 + k0
+        a, b, c, d = d, c - fl * d, b, a - fl * b
+
+
+def simplest_near(x: float | Fraction, tolerance: Fraction) -> Fraction:
+    """``simplest_between(x - tolerance, x + tolerance)`` on integers, for snapping solver floats.
+
+    Same answer as :func:`simplest_between`, without building intermediate fractions.
+    """
+    n, d = x.as_integer_ratio()
+    tn, td = tolerance.numerator, tolerance.denominator
+    # [x - tol, x + tol] = [(n*td - tn*d) / (d*td), (n*td + tn*d) / (d*td)]
+    den = d * td
+    lo, hi = n * td - tn * d, n * td + tn * d
+    if lo <= 0 <= hi:
+        return Fraction(0)
+    if hi < 0:
+        p, q = _simplest(-hi, den, -lo, den)
+        return Fraction(-p, q)
+    p, q = _simplest(lo, den, hi, den)
+    return Fraction(p, q)
