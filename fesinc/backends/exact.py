@@ -1,0 +1,344 @@
+"""``exact``: exact rational simplex — the oracle, and the checker used everywhere.
+
+Needs nothing beyond the standard library (``fractions``). Domain kind: exact,
+tolerance 0, on every row shape; conflicts are irreducible (a deletion filter
+over the origins of the simplex's explanation). Limits: dense-ish tableau
+arithmetic in Python ``Fraction``s, so it declares ``max_variables`` (what it
+answers ``domains`` for in a few seconds on the conformance cases and small
+generated scenes); :func:`check` has no limit.
+
+The method is the *general simplex* of Dutertre & de Moura (2006), the one SMT
+solvers use: every non-bound row gets a slack variable equal to its linear form,
+bounds live on variables, and Bland's rule (smallest index) makes both the
+feasibility search and the optimisation terminate. An infeasible basic row names
+the bounds that make it so — a Farkas explanation — which the deletion filter
+shrinks to an irreducible set. Projections maximise and minimise each variable
+from one warm tableau; every optimal vertex is a witness that closes the bounds
+of every other variable it attains (against the bound rows' box), so many
+variables need no optimisation of their own.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from fractions import Fraction
+from typing import ClassVar
+
+from fesinc.backends.base import NO_FIXED, Capabilities, DomainKind, Domains, Result, Status
+from fesinc.backends.registry import register
+from fesinc.errors import BackendFailedError
+from fesinc.model.linear import LinearSystem, Violation, evaluate
+
+__all__ = ["ExactBackend", "Simplex", "check", "irreducible_conflict"]
+
+ZERO = Fraction(0)
+
+
+def check(system: LinearSystem, assignment: Mapping[str, Fraction]) -> list[Violation]:
+    """Every origin whose rows ``assignment`` violates, exactly (tolerance 0).
+
+    The package's one evaluator (:func:`fesinc.model.linear.evaluate`) at zero
+    tolerance: what "checked exactly" means everywhere.
+    """
+    return evaluate(system, assignment)
+
+
+class _Conflict(Exception):
+    def __init__(self, origins: Iterable[str]) -> None:
+        self.origins = tuple(dict.fromkeys(origins))
+        super().__init__(", ".join(self.origins))
+
+
+class Simplex:
+    """The general simplex over one system (built once; bounds fixed at construction).
+
+    Variables ``0..n-1`` are the system's; ``n..`` are slacks, one per row with two
+    or more terms. ``rows[b]`` expresses basic ``b`` over non-basic variables;
+    ``cols[j]`` lists the basic variables whose rows contain ``j``.
+    """
+
+    def __init__(self, system: LinearSystem) -> None:
+        n = len(system.variables)
+        self.n = n
+        lo: list[Fraction | None] = [None] * n
+        hi: list[Fraction | None] = [None] * n
+        lo_why: list[str] = [""] * n
+        hi_why: list[str] = [""] * n
+        self.rows: dict[int, dict[int, Fraction]] = {}
+        self.cols: dict[int, set[int]] = {j: set() for j in range(n)}
+        for row in system.rows:
+            a, b = row.lo, row.hi
+            if not row.terms:
+                if (a is not None and a > 0) or (b is not None and b < 0):
+                    raise _Conflict([row.origin])
+                continue
+            if len(row.terms) == 1:
+                (j, c), = row.terms
+                a, b = (None if a is None else a / c), (None if b is None else b / c)
+                if c < 0:
+                    a, b = b, a
+                v = j
+            else:
+                v = len(lo)
+                lo.append(None)
+                hi.append(None)
+                lo_why.append("")
+                hi_why.append("")
+                self.rows[v] = {j: c for j, c in row.terms}
+                for j, _ in row.terms:
+                    self.cols[j].add(v)
+            lv, hv = lo[v], hi[v]
+            if a is not None and (lv is None or a > lv):
+                lo[v] = lv = a
+                lo_why[v] = row.origin
+            if b is not None and (hv is None or b < hv):
+                hi[v] = hv = b
+                hi_why[v] = row.origin
+            if lv is not None and hv is not None and lv > hv:
+                raise _Conflict([lo_why[v], hi_why[v]])
+        self.lo, self.hi, self.lo_why, self.hi_why = lo, hi, lo_why, hi_why
+        beta = [ZERO] * len(lo)
+        for j in range(n):
+            lj, hj = lo[j], hi[j]
+            beta[j] = lj if lj is not None else (hj if hj is not None else ZERO)
+        for v, terms in self.rows.items():
+            beta[v] = sum((c * beta[j] for j, c in terms.items()), ZERO)
+        self.beta = beta
+        self.pivots = 0
+
+    # --- tableau operations ---------------------------------------------------------------
+
+    def _pivot(self, b: int, j: int) -> None:
+        """Basic ``b`` leaves, non-basic ``j`` enters (assignment unchanged)."""
+        self.pivots += 1
+        row = self.rows.pop(b)
+        a = row.pop(j)
+        for k in row:
+            self.cols[k].discard(b)
+        self.cols[j].discard(b)
+        # x_j = (b - sum_{k != j} a_k x_k) / a
+        new = {k: -c / a for k, c in row.items()}
+        new[b] = 1 / a
+        users = self.cols.pop(j)
+        for r in users:
+            rrow = self.rows[r]
+            f = rrow.pop(j)
+            for k, c in new.items():
+                v = rrow.get(k, ZERO) + f * c
+                if v:
+                    if k not in rrow:
+                        self.cols.setdefault(k, set()).add(r)
+                    rrow[k] = v
+                elif k in rrow:
+                    del rrow[k]
+                    self.cols[k].discard(r)
+        self.rows[j] = new
+        self.cols[b] = set(users)
+        for k in new:
+            if k != b:
+                self.cols.setdefault(k, set()).add(j)
+        self.cols[b].add(j)
+
+    def _move(self, j: int, delta: Fraction) -> None:
+        """Change non-basic ``j`` by ``delta`` and every basic variable with it."""
+        if not delta:
+            return
+        self.beta[j] += delta
+        for r in self.cols.get(j, ()):
+            self.beta[r] += self.rows[r][j] * delta
+
+    def feasible(self) -> None:
+        """Make the assignment satisfy every bound, or raise :class:`_Conflict`."""
+        lo, hi, beta = self.lo, self.hi, self.beta
+        while True:
+            bad = None
+            for b in sorted(self.rows):
+                lb, hb = lo[b], hi[b]
+                if (lb is not None and beta[b] < lb) or (hb is not None and beta[b] > hb):
+                    bad = b
+                    break
+            if bad is None:
+                return
+            b = bad
+            row = self.rows[b]
+            lb = lo[b]
+            up = lb is not None and beta[b] < lb
+            target = lb if up else hi[b]
+            assert target is not None
+            entering = None
+            for j in sorted(row):
+                a = row[j]
+                if (a > 0) == up:
+                    hj = hi[j]
+                    if hj is None or beta[j] < hj:
+                        entering = j
+                        break
+                else:
+                    lj = lo[j]
+                    if lj is None or beta[j] > lj:
+                        entering = j
+                        break
+            if entering is None:
+                why = [self.lo_why[b] if up else self.hi_why[b]]
+                for j, a in row.items():
+                    why.append(self.hi_why[j] if (a > 0) == up else self.lo_why[j])
+                raise _Conflict(why)
+            j = entering
+            self._move(j, (target - beta[b]) / row[j])
+            self._pivot(b, j)
+
+    def optimise(self, v: int, sign: int) -> Fraction | None:
+        """Maximise ``sign * x_v`` from a feasible assignment; the optimum of ``x_v``.
+
+        None: unbounded in that direction. The assignment stays feasible.
+        """
+        lo, hi, beta = self.lo, self.hi, self.beta
+        while True:
+            obj = {k: sign * c for k, c in self.rows[v].items()} if v in self.rows \
+                else {v: Fraction(sign)}
+            entering = None
+            for j in sorted(obj):
+                c = obj[j]
+                if c > 0:
+                    hj = hi[j]
+                    if hj is None or beta[j] < hj:
+                        entering, d = j, 1
+                        break
+                elif c < 0:
+                    lj = lo[j]
+                    if lj is None or beta[j] > lj:
+                        entering, d = j, -1
+                        break
+            if entering is None:
+                return beta[v]
+            j = entering
+            own = hi[j] if d > 0 else lo[j]
+            step: Fraction | None = None if own is None else abs(own - beta[j])
+            leave: int | None = None
+            for r in sorted(self.cols.get(j, ())):
+                rate = self.rows[r][j] * d
+                bound = hi[r] if rate > 0 else lo[r]
+                if bound is None:
+                    continue
+                s = (bound - beta[r]) / rate
+                if step is None or s < step:
+                    step, leave = s, r
+            if step is None:
+                return None
+            self._move(j, step * d)
+            if leave is not None:
+                self._pivot(leave, j)
+
+
+def _solve(system: LinearSystem) -> Simplex:
+    """A simplex with a feasible assignment, or raises :class:`_Conflict`."""
+    s = Simplex(system)
+    s.feasible()
+    return s
+
+
+def _is_feasible(system: LinearSystem) -> bool:
+    try:
+        _solve(system)
+    except _Conflict:
+        return False
+    return True
+
+
+def irreducible_conflict(system: LinearSystem, candidates: Iterable[str]) -> tuple[str, ...]:
+    """An irreducible infeasible subset of ``candidates`` (origins), by a deletion filter.
+
+    ``system.only(candidates)`` must be infeasible. Each origin is dropped when
+    the rest stays infeasible, so every origin kept is necessary.
+    """
+    keep = list(dict.fromkeys(candidates))
+    if _is_feasible(system.only(keep)):
+        raise BackendFailedError("exact: the conflict explanation is not infeasible "
+                                 f"({', '.join(keep)})")
+    for origin in list(keep):
+        trial = [o for o in keep if o != origin]
+        if not _is_feasible(system.only(trial)):
+            keep = trial
+    return tuple(keep)
+
+
+def _witness(system: LinearSystem, s: Simplex) -> dict[str, Fraction]:
+    witness = dict(zip(system.variables, s.beta[:s.n], strict=True))
+    bad = check(system, witness)
+    if bad:  # exact arithmetic cannot do this; a bug, never a float issue
+        raise BackendFailedError(f"exact: witness violates {[v.origin for v in bad]}")
+    return witness
+
+
+@register("exact", default_rank=90)
+class ExactBackend:
+    """Exact rational simplex: feasibility with a witness, exact projections, irreducible
+    conflicts. Slow by design (Python ``Fraction``s): the oracle for small models."""
+
+    name: ClassVar[str] = "exact"
+    capabilities: ClassVar[Capabilities] = Capabilities(
+        domain_kind=DomainKind.EXACT,
+        fallback_kind=DomainKind.EXACT,
+        explains=True,
+        irreducible=True,
+        optimises=True,
+        max_variables=800,
+    )
+
+    def __init__(self) -> None:
+        self.last_optimisations = 0
+
+    def check(self, system: LinearSystem, assignment: Mapping[str, Fraction]) -> list[Violation]:
+        return check(system, assignment)
+
+    def _conflict(self, system: LinearSystem, why: tuple[str, ...]) -> tuple[str, ...]:
+        return irreducible_conflict(system, why)
+
+    def feasible(self, system: LinearSystem, fixed: Mapping[str, Fraction] = NO_FIXED) -> Result:
+        full = system.with_fixed(fixed) if fixed else system
+        try:
+            s = _solve(full)
+        except _Conflict as c:
+            return Result(Status.INFEASIBLE, self.name, conflict=self._conflict(full, c.origins))
+        return Result(Status.FEASIBLE, self.name, _witness(full, s))
+
+    def domains(self, system: LinearSystem, fixed: Mapping[str, Fraction] = NO_FIXED) -> Domains:
+        full = system.with_fixed(fixed) if fixed else system
+        try:
+            s = _solve(full)
+        except _Conflict as c:
+            return Domains(Status.INFEASIBLE, self.name, DomainKind.EXACT,
+                           conflict=self._conflict(full, c.origins))
+        n = s.n
+        inner_lo = list(s.beta[:n])  # attained by a witness: the domain reaches at least here
+        inner_hi = list(s.beta[:n])
+        closed_lo = [inner_lo[i] == s.lo[i] for i in range(n)]  # the box proves it tight
+        closed_hi = [inner_hi[i] == s.hi[i] for i in range(n)]
+        unbounded: set[tuple[int, int]] = set()
+        optimisations = 0
+
+        def absorb() -> None:  # the current vertex is a witness: widen inner bounds, close
+            beta = s.beta
+            for i in range(n):
+                x = beta[i]
+                if x < inner_lo[i]:
+                    inner_lo[i] = x
+                    closed_lo[i] = closed_lo[i] or x == s.lo[i]
+                elif x > inner_hi[i]:
+                    inner_hi[i] = x
+                    closed_hi[i] = closed_hi[i] or x == s.hi[i]
+
+        for i in range(n):
+            for sign, closed in ((1, closed_hi), (-1, closed_lo)):
+                if closed[i]:
+                    continue
+                optimisations += 1
+                if s.optimise(i, sign) is None:
+                    unbounded.add((i, sign))
+                absorb()  # the optimum is attained by the current vertex
+                closed[i] = True
+        self.last_optimisations = optimisations
+        out_lo = [None if (i, -1) in unbounded else inner_lo[i] for i in range(n)]
+        out_hi = [None if (i, 1) in unbounded else inner_hi[i] for i in range(n)]
+        bounds = {name: (out_lo[i], out_hi[i]) for i, name in enumerate(full.variables)}
+        return Domains(Status.FEASIBLE, self.name, DomainKind.EXACT, bounds)
