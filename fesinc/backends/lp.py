@@ -1,0 +1,515 @@
+"""The ``lp`` backend: exact projections and irreducible conflicts with HiGHS (``highspy``).
+
+Needs
+    ``highspy`` (HiGHS 1.7 or later; tested with 1.16).
+Domain kind
+    ``exact``: each end is the projection's end within ``1e-9`` (in the variable's
+    own units), snapped to the simplest rational within that tolerance, so exact
+    decimal ends (``0.8``) come back exactly. Witnesses are exact: a solution is
+    only returned after the exact checker accepts it with zero tolerance.
+Limits
+    Any linear system (every row shape). Infinite ends come back as ``None``.
+    Near-infeasibility below HiGHS's feasibility tolerance (1e-10) is not seen.
+
+How the domains are computed (not two LPs per variable, DESIGN.md section 3):
+
+1. bound propagation gives outer bounds (exact on difference rows);
+2. variables whose outer bounds meet are fixed and cut the constraint graph;
+   the rest splits into independent components, and a component of one
+   variable needs no LP at all;
+3. all components go into one block-diagonal HiGHS model, built in one call
+   from numpy arrays; witness LPs with summed objectives settle every bound that
+   some feasible point attains at its outer bound;
+4. each remaining bound gets its own objective, but one per component is solved
+   in the same LP (the objective is separable across components), warm-started
+   with the primal simplex (about 1.5 pivots after an objective change); every
+   solution also settles the bounds it attains. The model shrinks to the
+   components still open as they finish.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from fractions import Fraction
+from typing import Any, ClassVar
+
+import numpy as np
+
+from fesinc.backends import _highs
+from fesinc.backends._highs import INF, Bools, Floats, Ints, Lowered
+from fesinc.backends.base import (
+    NO_FIXED,
+    Availability,
+    Capabilities,
+    DomainKind,
+    Domains,
+    Result,
+    Status,
+    certify,
+    rationalize,
+    requires,
+)
+from fesinc.backends.registry import register
+from fesinc.errors import BackendFailedError
+from fesinc.model.linear import LinearSystem
+from fesinc.model.numbers import simplest_near
+
+TOLERANCE = Fraction(1, 10**9)
+_CLOSE = 1e-10  # a witness this close to an outer bound attains it
+_FIXED = 1e-12  # outer bounds this close fix the variable
+
+
+@register("lp", default_rank=0)
+class LpBackend:
+    """Exact (float-tolerance) domains and irreducible conflicts on HiGHS.
+
+    Parameters
+    ----------
+    witness_rounds:
+        Summed-objective witness LPs per direction before the per-bound rounds.
+    propagation_rounds:
+        Bound-propagation sweeps for the outer bounds (a guard, not a stopping rule).
+    """
+
+    name: ClassVar[str] = "lp"
+    capabilities: ClassVar[Capabilities] = Capabilities(
+        domain_kind=DomainKind.EXACT, explains=True, irreducible=True, tolerance=TOLERANCE)
+
+    def __init__(self, *, witness_rounds: int = 2, propagation_rounds: int = 40) -> None:
+        self.witness_rounds = witness_rounds
+        self.propagation_rounds = propagation_rounds
+
+    @staticmethod
+    def available() -> Availability:
+        return requires("highspy")
+
+    # --- feasibility -------------------------------------------------------------------------
+
+    def feasible(self, system: LinearSystem, fixed: Mapping[str, Fraction] = NO_FIXED) -> Result:
+        """A witness that checks exactly, or an irreducible conflict."""
+        x = _highs.feasible_point(system, fixed)
+        if x is None:
+            return Result(Status.INFEASIBLE, self.name, conflict=conflict(system, fixed))
+        witness = exact_witness(system, fixed, x, backend=self.name)
+        return Result(Status.FEASIBLE, self.name, witness=witness)
+
+    # --- domains -----------------------------------------------------------------------------
+
+    def domains(self, system: LinearSystem, fixed: Mapping[str, Fraction] = NO_FIXED) -> Domains:
+        """The projection of the feasible set onto every variable."""
+        kind = self.capabilities.kind_for(system)
+        low = _highs.lower(system, fixed)
+        lo_hi = None if low.crossed else projections(low, self.propagation_rounds,
+                                                     self.witness_rounds)
+        if lo_hi is None:
+            return Domains(Status.INFEASIBLE, self.name, kind, tolerance=TOLERANCE,
+                           conflict=conflict(system, fixed))
+        lo, hi = lo_hi
+        bounds: dict[str, tuple[Fraction | None, Fraction | None]] = {}
+        snapped: dict[float, Fraction | None] = {-INF: None, INF: None}  # ends repeat a lot
+        for name, a, b in zip(system.variables, lo.tolist(), hi.tolist(), strict=True):
+            fa = snapped.get(a) if a in snapped else snapped.setdefault(a, _snap(a))
+            fb = snapped.get(b) if b in snapped else snapped.setdefault(b, _snap(b))
+            if fa is not None and fb is not None and fa > fb:  # a point domain seen twice
+                fa = fb = min(fa, fb)
+            bounds[name] = (fa, fb)
+        for name, value in fixed.items():  # a fixed variable's domain is its value, exactly
+            bounds[name] = (value, value)
+        return Domains(Status.FEASIBLE, self.name, kind, bounds, tolerance=TOLERANCE)
+
+
+def _snap(x: float) -> Fraction:
+    return simplest_near(x, TOLERANCE)
+
+
+# --- exact projections ---------------------------------------------------------------------------
+
+def projections(low: Lowered, propagation_rounds: int = 40, witness_rounds: int = 2,
+                ) -> tuple[Floats, Floats] | None:
+    """Float lower and upper projections of every column, or ``None`` when infeasible."""
+    olo, ohi = _highs.propagate(low, propagation_rounds)
+    if np.any(olo > ohi + _highs.FEASIBILITY_TOLERANCE):
+        return None
+    olo = np.minimum(olo, ohi)
+    scale = np.maximum(1.0, np.abs(np.where(np.isfinite(olo), olo, 0.0)))
+    fixed = (ohi - olo) <= _FIXED * scale
+    value = np.where(fixed, (olo + ohi) / 2, 0.0)
+    rep, off = _aliases(low, fixed)
+    aliased = rep != np.arange(low.n)
+    if aliased.any():  # a representative's outer bounds: the intersection over its class
+        np.maximum.at(olo, rep[aliased], olo[aliased] - off[aliased])
+        np.minimum.at(ohi, rep[aliased], ohi[aliased] - off[aliased])
+        if np.any(olo > ohi + _highs.FEASIBILITY_TOLERANCE):
+            return None
+    # rows on representatives with fixed columns substituted: what the LPs see
+    sub = _substitute(low, rep, off, fixed, value)
+    if sub is None:
+        return None
+    ptr, idx, coef, rlo, rhi = sub
+    lo_res, hi_res = olo.copy(), ohi.copy()
+    labels = _highs.components(low.n, ptr, idx)
+    free = ~fixed & ~aliased
+    size = np.bincount(labels[free], minlength=low.n)
+    big = np.flatnonzero(free & (size[labels] >= 2))
+    if len(big):  # single free columns: their propagated bounds are exact already
+        model = _Model(ptr, idx, coef, rlo, rhi, olo, ohi)
+        if not _solve_blocks(model, big, labels[big], lo_res, hi_res, witness_rounds):
+            return None
+    lo_res[aliased] = lo_res[rep[aliased]] + off[aliased]
+    hi_res[aliased] = hi_res[rep[aliased]] + off[aliased]
+    return lo_res, hi_res
+
+
+def _aliases(low: Lowered, fixed: Bools) -> tuple[Ints, Floats]:
+    """Representatives of columns tied by ``x_p - x_q = c`` rows: ``x = x[rep] + off``.
+
+    Sync constraints make groups of equal times; one LP column per group makes
+    fewer, smaller LPs. Rows closing a cycle stay in the model (they are checked
+    by the LP, never assumed).
+    """
+    n = low.n
+    rep = np.arange(n, dtype=np.int64)
+    off = np.zeros(n)
+    lengths = np.diff(low.indptr)
+    at = low.indptr[:-1]
+    two = np.flatnonzero((lengths == 2) & (low.row_lo == low.row_hi))
+    if len(two) == 0:
+        return rep, off
+    p, q = low.indices[at[two]], low.indices[at[two] + 1]
+    a, b = low.data[at[two]], low.data[at[two] + 1]
+    ok = (a == -b) & ~fixed[p] & ~fixed[q]
+    parent = list(range(n))
+    delta = [0.0] * n  # x[j] = x[parent[j]] + delta[j]
+
+    def find(j: int) -> tuple[int, float]:
+        path = []
+        while parent[j] != j:
+            path.append(j)
+            j = parent[j]
+        acc = 0.0
+        for k in reversed(path):  # compress, accumulating offsets towards the root
+            acc += delta[k]
+            delta[k] = acc
+            parent[k] = j
+        return j, (delta[path[0]] if path else 0.0)
+
+    rows_c = low.row_lo[two] / a  # x_p - x_q = c
+    for pi, qi, c in zip(p[ok].tolist(), q[ok].tolist(), rows_c[ok].tolist(), strict=True):
+        rp, op = find(pi)
+        rq, oq = find(qi)
+        if rp == rq:
+            continue
+        parent[rp] = rq
+        delta[rp] = oq + c - op
+    for j in range(n):
+        r, o = find(j)
+        rep[j] = r
+        off[j] = o
+    return rep, off
+
+
+def _substitute(low: Lowered, rep: Ints, off: Floats, fixed: Bools, value: Floats,
+                ) -> tuple[Ints, Ints, Floats, Floats, Floats] | None:
+    """Rows over free representatives: aliases renamed, fixed columns moved to the bounds.
+
+    Rows left with no term are checked here (``None``: one is violated).
+    """
+    rid = _highs.row_ids(low.indptr)
+    j = low.indices
+    a = low.data
+    gone = fixed[j]
+    nrow = len(low.row_lo)
+    shift = np.bincount(rid, weights=np.where(gone, a * value[j], a * off[j]), minlength=nrow)
+    keep = ~gone
+    rid, cols, a = rid[keep], rep[j[keep]], a[keep]
+    # merge repeated columns of a row (an alias and its representative)
+    key = rid * low.n + cols
+    order = np.argsort(key, kind="stable")
+    key, rid, cols, a = key[order], rid[order], cols[order], a[order]
+    first = np.ones(len(key), dtype=bool)
+    first[1:] = key[1:] != key[:-1]
+    starts = np.flatnonzero(first)
+    if len(starts):
+        a = np.add.reduceat(a, starts)
+        rid, cols = rid[starts], cols[starts]
+    nz = np.abs(a) > 1e-13
+    rid, cols, a = rid[nz], cols[nz], a[nz]
+    rlo, rhi = low.row_lo - shift, low.row_hi - shift
+    counts = np.bincount(rid, minlength=nrow)
+    empty = counts == 0
+    tol = 1e-9 * np.maximum(1.0, np.abs(shift))
+    if np.any(empty & ((rlo > tol) | (rhi < -tol))):
+        return None
+    live = ~empty
+    ptr = np.zeros(int(live.sum()) + 1, dtype=np.int64)
+    np.cumsum(counts[live], out=ptr[1:])
+    return ptr, cols, a, rlo[live], rhi[live]
+
+
+class _Model:
+    """Rows over representative columns; builds one HiGHS model for any set of columns.
+
+    Components are closed under rows, so restricting to whole components keeps
+    every row of theirs intact.
+    """
+
+    def __init__(self, ptr: Ints, idx: Ints, coef: Floats, rlo: Floats, rhi: Floats,
+                 olo: Floats, ohi: Floats) -> None:
+        self.ptr, self.idx, self.coef, self.rlo, self.rhi = ptr, idx, coef, rlo, rhi
+        self.rid = _highs.row_ids(ptr)
+        self.olo, self.ohi = olo, ohi
+
+    def highs(self, cols: Ints) -> Any:
+        local = np.full(len(self.olo), -1, dtype=np.int64)
+        local[cols] = np.arange(len(cols), dtype=np.int64)
+        inside = local[self.idx] >= 0
+        rows = np.unique(self.rid[inside])
+        ip, ix, d = _highs.take_rows(self.ptr, self.idx, self.coef, rows)
+        h = _highs.new_highs()
+        _highs.pass_model(h, self.olo[cols], self.ohi[cols], ip, local[ix], d, self.rlo[rows],
+                          self.rhi[rows])
+        return h
+
+
+def _solve_blocks(model: _Model, cols: Ints, comp: Ints, lo_res: Floats, hi_res: Floats,
+                  witness_rounds: int) -> bool:
+    """Fill ``lo_res``/``hi_res`` for ``cols`` (global ids) grouped by ``comp`` labels."""
+    olo, ohi = model.olo[cols], model.ohi[cols]
+    m = len(cols)
+    open_lo = np.isfinite(olo)
+    open_hi = np.isfinite(ohi)
+    inner_lo = np.full(m, INF)
+    inner_hi = np.full(m, -INF)
+    res_lo, res_hi = olo.copy(), ohi.copy()
+    close_lo = olo + _CLOSE * np.maximum(1.0, np.abs(olo))
+    close_hi = ohi - _CLOSE * np.maximum(1.0, np.abs(ohi))
+    state = _Run(model, cols)
+    x = state.start(np.arange(m))
+    if x is None:
+        return False
+
+    def absorb(x: Floats, where: Ints) -> None:
+        np.minimum.at(inner_lo, where, x)
+        np.maximum.at(inner_hi, where, x)
+        open_lo[where] &= inner_lo[where] > close_lo[where]
+        open_hi[where] &= inner_hi[where] < close_hi[where]
+
+    absorb(x, state.where)
+    cost = np.zeros(m)
+    for _ in range(witness_rounds):
+        for opened, sign in ((open_lo, 1.0), (open_hi, -1.0)):
+            if opened.any():
+                cost[:] = 0.0
+                cost[opened] = sign
+                absorb(state.solve(cost), state.where)
+    # one open bound per component per LP: separable objectives solve in one run
+    while open_lo.any() or open_hi.any():
+        state.shrink(np.flatnonzero(np.isin(comp, comp[open_lo | open_hi])))
+        cost[:] = 0.0
+        pick_lo = _first_per_component(open_lo, comp)
+        pick_hi = _first_per_component(open_hi & ~np.isin(comp, comp[pick_lo]), comp)
+        cost[pick_lo] = 1.0
+        cost[pick_hi] = -1.0
+        x = state.solve(cost)
+        full = np.empty(m)
+        full[state.where] = x
+        res_lo[pick_lo] = full[pick_lo]
+        res_hi[pick_hi] = full[pick_hi]
+        open_lo[pick_lo] = False
+        open_hi[pick_hi] = False
+        absorb(x, state.where)
+    # infinite outer ends: one LP each (rare: the model's implicit rows bound every variable)
+    for ends, sign, res in ((~np.isfinite(olo), 1.0, res_lo), (~np.isfinite(ohi), -1.0, res_hi)):
+        for i in np.flatnonzero(ends).tolist():
+            state.shrink(np.flatnonzero(comp == comp[i]))
+            cost[:] = 0.0
+            cost[i] = sign
+            got = state.solve(cost, allow_unbounded=True)
+            if got is None:
+                res[i] = -sign * INF
+            else:
+                res[i] = got[np.searchsorted(state.where, i)]
+    lo_res[cols] = res_lo
+    hi_res[cols] = res_hi
+    return True
+
+
+class _Run:
+    """The HiGHS model currently loaded: a subset ``where`` of the block columns.
+
+    It shrinks to the components still open once they fit in half the model, so
+    that late rounds do not pay for finished components.
+    """
+
+    def __init__(self, model: _Model, cols: Ints) -> None:
+        self.model = model
+        self.cols = cols
+        self.where = np.arange(0)
+        self.h: Any = None
+
+    def start(self, where: Ints) -> Floats | None:
+        self.where = where
+        self.h = self.model.highs(self.cols[where])
+        status = _highs.run(self.h)
+        if status == "infeasible":
+            return None
+        self.h.setOptionValue("simplex_strategy", 4)  # primal simplex after objective changes
+        self.idx = np.arange(len(where), dtype=np.int32)
+        return _highs.values(self.h) if status == "optimal" else np.zeros(len(where))
+
+    def shrink(self, where: Ints) -> None:
+        if 2 * len(where) <= len(self.where):
+            self.start(where)
+
+    def solve(self, cost: Floats, *, allow_unbounded: bool = False) -> Floats:
+        self.h.changeColsCost(len(self.where), self.idx, cost[self.where])
+        status = _highs.run(self.h)
+        if status == "optimal":
+            return _highs.values(self.h)
+        if status == "unbounded" and allow_unbounded:
+            return None  # type: ignore[return-value]
+        raise BackendFailedError(f"HiGHS: a bounded objective came back {status}")
+
+
+def _first_per_component(mask: Bools, comp: Ints) -> Ints:
+    """Index of the first ``True`` of each component label."""
+    idx = np.flatnonzero(mask)
+    if len(idx) == 0:
+        return idx
+    _, first = np.unique(comp[idx], return_index=True)
+    return idx[first]
+
+
+# --- exact witnesses ------------------------------------------------------------------------------
+
+def exact_witness(system: LinearSystem, fixed: Mapping[str, Fraction], x: Floats, *,
+                  backend: str) -> dict[str, Fraction]:
+    """An exact assignment from the float point ``x``: snapped, else the exact vertex."""
+    full = system.with_fixed(fixed) if fixed else system
+    point = dict(zip(system.variables, x.tolist(), strict=True))
+    try:
+        return certify(full, point, backend=backend, tolerance=TOLERANCE)
+    except BackendFailedError:
+        pass
+    snapped = rationalize(point, TOLERANCE)
+    repaired = _repair(full, snapped)
+    if repaired is not None:
+        return repaired
+    return certify(full, point, backend=backend, tolerance=TOLERANCE)  # raises, naming rows
+
+
+def _repair(system: LinearSystem, snapped: dict[str, Fraction]) -> dict[str, Fraction] | None:
+    """Re-solve the rows a snapped point nearly meets as equalities, exactly.
+
+    A vertex is fixed by its tight rows; when snapping misses it (denominators
+    too large for the tolerance), solving those tight rows in rationals for the
+    variables they involve, with the other variables kept, recovers it.
+    """
+    from fesinc.model.linear import evaluate
+
+    x = [snapped[name] for name in system.variables]
+    tight: list[tuple[dict[int, Fraction], Fraction]] = []
+    for row in system.rows:
+        act = row.value(x)
+        for end in (row.lo, row.hi):
+            if end is not None and abs(act - end) <= 1000 * TOLERANCE:
+                tight.append((dict(row.terms), end))
+                break
+    unknowns = sorted({i for terms, _ in tight for i in terms})
+    solved = _solve_exact(tight, unknowns, x)
+    if solved is None:
+        return None
+    for i, v in solved.items():
+        x[i] = v
+    out = dict(zip(system.variables, x, strict=True))
+    return out if not evaluate(system, out) else None
+
+
+def _solve_exact(eqs: list[tuple[dict[int, Fraction], Fraction]], unknowns: list[int],
+                 x: list[Fraction]) -> dict[int, Fraction] | None:
+    """Gauss–Jordan in rationals on the tight rows; free unknowns keep their snapped values."""
+    rows = [dict(t) for t, _ in eqs]
+    rhs = [b for _, b in eqs]
+    pivots: dict[int, int] = {}  # unknown -> row
+    used: set[int] = set()
+    for var in unknowns:
+        r = next((k for k in range(len(rows)) if k not in used and rows[k].get(var, 0) != 0),
+                 None)
+        if r is None:
+            continue
+        used.add(r)
+        pivots[var] = r
+        pr, pb = rows[r], rhs[r]
+        piv = pr[var]
+        for k in range(len(rows)):
+            if k == r:
+                continue
+            f = rows[k].get(var, Fraction(0))
+            if f == 0:
+                continue
+            f /= piv
+            for j, c in pr.items():
+                nv = rows[k].get(j, Fraction(0)) - f * c
+                if nv == 0:
+                    rows[k].pop(j, None)
+                else:
+                    rows[k][j] = nv
+            rhs[k] -= f * pb
+    free = [v for v in unknowns if v not in pivots]
+    values = {v: x[v] for v in free}
+    out: dict[int, Fraction] = {}
+    for var, r in pivots.items():
+        row = rows[r]
+        acc = rhs[r] - sum((c * values.get(j, x[j]) for j, c in row.items() if j != var),
+                           Fraction(0))
+        out[var] = acc / row[var]
+    for k in range(len(rows)):  # inconsistent leftover rows: give up
+        if k not in used and not rows[k] and rhs[k] != 0:
+            return None
+    return out
+
+
+# --- irreducible conflicts ----------------------------------------------------------------------
+
+def conflict(system: LinearSystem, fixed: Mapping[str, Fraction] = NO_FIXED) -> tuple[str, ...]:
+    """An irreducible set of origins whose rows (with the fixings) are infeasible.
+
+    HiGHS's IIS gives a small infeasible row set; a deletion filter over its
+    origins then drops every origin whose removal keeps the rest infeasible, so
+    that dropping any one remaining origin makes the rest feasible.
+    """
+    full = system.with_fixed(fixed) if fixed else system
+    candidates = _iis_origins(full)
+    if candidates is None or _feasible(full.only(candidates)):
+        candidates = list(full.origins)
+        if _feasible(full):
+            raise BackendFailedError("HiGHS found the system infeasible, then feasible")
+    keep = list(candidates)
+    for origin in list(candidates):
+        trial = [o for o in keep if o != origin]
+        if not _feasible(full.only(trial)):
+            keep = trial
+    return tuple(keep)
+
+
+def _feasible(system: LinearSystem) -> bool:
+    return _highs.feasible_point(system, NO_FIXED) is not None
+
+
+def _iis_origins(system: LinearSystem) -> list[str] | None:
+    """Origins of HiGHS's IIS over all rows (columns left free), or None when it fails."""
+    import highspy
+
+    csr = system.csr
+    n = len(system.variables)
+    h = _highs.new_highs()
+    _highs.pass_model(h, np.full(n, -INF), np.full(n, INF), csr.indptr, csr.indices, csr.data,
+                      csr.lo, csr.hi)
+    if _highs.run(h) != "infeasible":
+        return None
+    h.setOptionValue("iis_strategy", 4)
+    status, iis = h.getIis()
+    if status != highspy.HighsStatus.kOk or not iis.valid_ or not len(iis.row_index_):
+        return None
+    rows = system.rows
+    return list(dict.fromkeys(rows[i].origin for i in iis.row_index_))
