@@ -28,6 +28,7 @@ from fesinc.model import (
     compile_model,
     evaluate,
 )
+from fesinc.strategies import solve
 
 __version__ = "0.1.0"
 
@@ -59,4 +60,5 @@ __all__ = [
     "loads",
     "save",
     "schema",
+    "solve",
 ]

@@ -1,0 +1,485 @@
+"""The strategy engine: re-solve an animation variable by variable, through any backend.
+
+The engine's meaning is the paper's: take the next unassigned variable in the
+strategy's order, get its domain under the assignments made so far, choose a value
+by the strategy's value choice, assign, repeat; frozen (and pinned) variables keep
+their values. What it does to stay fast is invisible in the result:
+
+* **shortcut** — with a value choice that keeps feasible previous values
+  (``closest``), when the previous values of all remaining variables are feasible
+  together with the assignment so far (checked exactly), they are all kept;
+* **witness** — the engine keeps one exact solution ``W`` of the assignment so far
+  that differs from the previous animation only near the rows it broke (found by
+  asking the backend about a small neighbourhood with the rest fixed, growing it
+  until it answers). A choice made on a superset of the domain (the session's
+  cached domains, or the rows' own bounds) is the true choice as soon as the points
+  it depends on are attainable — and ``W`` proves that for most variables without a
+  solver call;
+* **local domains** — otherwise the domain is bracketed on a neighbourhood: its rows
+  with the border fixed to ``W`` give attainable (inner) bounds, with the border free
+  inside its known bounds they give valid (outer) bounds; when they agree the end is
+  exact. The neighbourhood grows until they do (at worst: the whole component, which
+  is exact by definition).
+
+A backend with *outer* domains cannot prove anything attainable; the engine then
+asks it for the domains of the variable's component and may dead-end, which raises
+:class:`~fesinc.errors.DeadEndError` naming the variable and the backend. Float
+backends answer within a tolerance: a value they allow that fails the exact check
+is nudged towards ``W`` (which is exact) until it passes. Every result is checked
+exactly with :func:`~fesinc.model.linear.evaluate` before it is returned.
+"""
+
+from __future__ import annotations
+
+import random
+import weakref
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import NoReturn
+
+from fesinc.api import backend_for
+from fesinc.backends.base import Backend, DomainKind, Domains, Status
+from fesinc.errors import BackendFailedError, DeadEndError, InconsistentError
+from fesinc.model.animation import Model, Strategy
+from fesinc.model.linear import LinearSystem, Row, Source, evaluate
+from fesinc.model.numbers import fraction_text, simplest_between
+from fesinc.strategies.orders import variable_order
+from fesinc.strategies.registry import ValueChoice, get_order, get_value
+
+Bounds = tuple[Fraction, Fraction]
+RADII: tuple[int | None, ...] = (1, 2, 4, 8, 16, None)  # neighbourhood growth; None: all
+
+
+@dataclass(frozen=True)
+class Solution:
+    """The engine's answer: the re-solved model and the variables it moved.
+
+    ``changed`` lists the variables whose value differs from the input model's,
+    pinned ones included.
+    """
+
+    model: Model
+    changed: tuple[str, ...]
+
+
+class _Graph:
+    """Rows per variable and variables per row of one system (built once per system)."""
+
+    def __init__(self, system: LinearSystem) -> None:
+        self.row_vars: list[tuple[int, ...]] = [tuple(i for i, _ in r.terms) for r in system.rows]
+        self.var_rows: list[list[int]] = [[] for _ in system.variables]
+        for k, vs in enumerate(self.row_vars):
+            for i in vs:
+                self.var_rows[i].append(k)
+        # bounds implied by single-variable rows: a superset of every domain
+        lo: list[Fraction | None] = [None] * len(system.variables)
+        hi: list[Fraction | None] = [None] * len(system.variables)
+        for r in system.rows:
+            if len(r.terms) != 1:
+                continue
+            i, c = r.terms[0]
+            a = None if r.lo is None else r.lo / c
+            b = None if r.hi is None else r.hi / c
+            if c < 0:
+                a, b = b, a
+            if a is not None and (lo[i] is None or a > lo[i]):  # type: ignore[operator]
+                lo[i] = a
+            if b is not None and (hi[i] is None or b < hi[i]):  # type: ignore[operator]
+                hi[i] = b
+        self.lo = lo
+        self.hi = hi
+
+
+_GRAPHS: list[tuple[weakref.ref[LinearSystem], _Graph]] = []
+
+
+def _graph(system: LinearSystem) -> _Graph:
+    for ref, g in _GRAPHS:
+        if ref() is system:
+            return g
+    g = _Graph(system)
+    _GRAPHS[:] = [(r, h) for r, h in _GRAPHS[-7:] if r() is not None]
+    _GRAPHS.append((weakref.ref(system), g))
+    return g
+
+
+def exact_backends(system: LinearSystem) -> list[str]:
+    """Available backends whose domains are exact (or lattice) on ``system``."""
+    from fesinc.backends import registry
+
+    return [r.name for r in registry.registrations()
+            if r.name in registry.accepting(system)
+            and r.capabilities.kind_for(system) is not DomainKind.OUTER]
+
+
+class _Run:
+    """One re-solve. Variables are numbered as in the model's system."""
+
+    def __init__(self, model: Model, strategy: Strategy, backend: Backend,
+                 pins: Mapping[str, Fraction], domains: Domains | None,
+                 suspects: Iterable[str] | None) -> None:
+        self.model = model
+        self.strategy = strategy
+        self.choice: ValueChoice = get_value(strategy.value)
+        if isinstance(strategy.order, str):
+            get_order(strategy.order)  # unknown names fail before any work
+        self.backend = backend
+        self.system = system = model.system
+        self.g = _graph(system)
+        self.names = system.variables
+        self.index = system.index
+        self.tol = backend.capabilities.tolerance
+        self.exact_kind = backend.capabilities.kind_for(system) is not DomainKind.OUTER
+        prev = model.assignment()
+        self.prev = [prev[n] for n in self.names]
+        self.T = list(self.prev)
+        self.assigned: dict[int, Fraction] = {}
+        for name in model.frozen_variables:
+            self.assigned[self.index[name]] = prev[name]
+        for name, x in pins.items():
+            i = self.index[name]
+            self.assigned[i] = x
+            self.T[i] = x
+        self.pins = {self.index[n] for n in pins}
+        self.D = self._initial_domains(domains)
+        if suspects is None:
+            rows: Iterable[int] = range(len(system.rows))
+        else:
+            rows = {r for n in (*suspects, *pins) for r in self.g.var_rows[self.index[n]]}
+        self.violated = {r for r in rows if self._broken(r, self.T)}
+        self.checked = set(self.violated)
+        self.W: list[Fraction] | None = None
+        self.fresh: set[int] = set()  # variables whose D the backend gave under the current A
+
+    # --- helpers -------------------------------------------------------------------------
+
+    def _initial_domains(self, domains: Domains | None) -> list[Bounds]:
+        model = self.model
+        out: list[Bounds] = []
+        use = (domains is not None and domains.feasible
+               and domains.kind is not DomainKind.LATTICE)
+        for i, name in enumerate(self.names):
+            cp_id, coord = name.rsplit(".", 1)
+            if coord == "t":
+                lo, hi = Fraction(0), model.duration
+            else:
+                p = model.parameter[model.cp[cp_id].parameter]
+                lo, hi = p.lo, p.hi
+            glo, ghi = self.g.lo[i], self.g.hi[i]
+            lo = lo if glo is None else max(lo, glo)
+            hi = hi if ghi is None else min(hi, ghi)
+            if use and domains is not None and name in domains.bounds:
+                dlo, dhi = domains.bounds[name]
+                lo = lo if dlo is None else max(lo, dlo)
+                hi = hi if dhi is None else min(hi, dhi)
+            out.append((lo, hi) if lo <= hi else (hi, hi))
+        for i, x in self.assigned.items():
+            out[i] = (x, x)
+        return out
+
+    def _broken(self, r: int, x: list[Fraction]) -> bool:
+        row = self.system.rows[r]
+        return row.violation(row.value(x)) > 0
+
+    def _free(self, i: int) -> bool:
+        return i not in self.assigned
+
+    def _ball(self, seeds: Iterable[int], radius: int | None,
+              taken: Mapping[int, Fraction] = {}) -> tuple[set[int], bool]:
+        """Free variables within ``radius`` row-hops of ``seeds``; True when that is all
+        that is reachable (the neighbourhood is the seeds' whole component)."""
+        ball = {i for i in seeds if self._free(i) and i not in taken}
+        frontier = list(ball)
+        hops = 0
+        while frontier:
+            if radius is not None and hops >= radius:
+                return ball, False
+            hops += 1
+            nxt = []
+            for v in frontier:
+                for r in self.g.var_rows[v]:
+                    for u in self.g.row_vars[r]:
+                        if u not in ball and self._free(u) and u not in taken:
+                            ball.add(u)
+                            nxt.append(u)
+            frontier = nxt
+        return ball, True
+
+    def _local(self, free: set[int], values: list[Fraction] | None
+               ) -> tuple[LinearSystem, dict[str, Fraction], list[int]]:
+        """The rows touching ``free``; the other variables in them are fixed to ``values``
+        (inner) or, with ``values=None``, bounded by their known domains (outer)."""
+        rows = sorted({r for v in free for r in self.g.var_rows[v]})
+        used = sorted({i for r in rows for i in self.g.row_vars[r]} | free)
+        local = {old: new for new, old in enumerate(used)}
+        out = []
+        for r in rows:
+            row = self.system.rows[r]
+            out.append(Row(tuple((local[i], c) for i, c in row.terms), row.lo, row.hi,
+                           row.origin, row.source, row.kind))
+        fixed: dict[str, Fraction] = {}
+        one = Fraction(1)
+        for i in used:
+            if i in free:
+                continue
+            if values is not None:
+                fixed[self.names[i]] = values[i]
+            else:
+                lo, hi = self.D[i]
+                out.append(Row(((local[i], one),), lo, hi, f"bound:{self.names[i]}",
+                               Source.FIXED))
+        return LinearSystem(tuple(self.names[i] for i in used), tuple(out)), fixed, used
+
+    def _domains(self, system: LinearSystem, fixed: Mapping[str, Fraction]) -> Domains | None:
+        try:
+            return self.backend.domains(system, fixed)
+        except BackendFailedError:
+            return None
+
+    # --- the witness ---------------------------------------------------------------------
+
+    def repair(self, extra: Mapping[int, Fraction]) -> list[Fraction] | None:
+        """An exact solution with the assignment so far plus ``extra``, equal to the
+        tentative values (assigned + previous) away from the rows they break; None when
+        there is none (or the backend cannot say)."""
+        T = self.T
+        if extra:
+            T = list(T)
+            for i, x in extra.items():
+                T[i] = x
+        touched = {r for i in extra for r in self.g.var_rows[i]}
+        broken = {r for r in self.violated if r not in touched}
+        broken |= {r for r in touched if self._broken(r, T)}
+        if not broken:
+            return T
+        seeds = set()
+        for r in broken:
+            free = [i for i in self.g.row_vars[r] if self._free(i) and i not in extra]
+            if not free:
+                return None  # a broken row with every variable set: refuted exactly
+            seeds.update(free)
+        for radius in (0, *RADII):
+            ball, whole = self._ball(seeds, radius, extra)
+            system, fixed, _ = self._local(ball, T)
+            try:
+                res = self.backend.feasible(system, fixed)
+            except BackendFailedError:
+                return None
+            if res.status is Status.FEASIBLE and res.witness is not None:
+                W = list(T)
+                for i in ball:
+                    W[i] = Fraction(res.witness[self.names[i]])
+                local = {n: W[self.index[n]] for n in system.variables}
+                if not evaluate(system, local):
+                    return W
+                return None
+            if res.status is Status.UNKNOWN or whole:
+                return None
+        return None
+
+    def attainable(self, i: int, points: Iterable[Fraction]) -> bool:
+        """Are all ``points`` attainable for variable ``i`` (updates ``W`` to prove it)?"""
+        for x in points:
+            if self.W is not None and self.W[i] == x:
+                continue
+            W = self.repair({i: x})
+            if W is None:
+                return False
+            self.W = W
+        return True
+
+    # --- domains -------------------------------------------------------------------------
+
+    def refine(self, i: int) -> Bounds:
+        """Bounds of ``i`` on which the value choice is exact (exact backends), from
+        inner/outer neighbourhood domains grown until they agree."""
+        assert self.W is not None
+        tol = self.tol
+        for radius in RADII:
+            ball, whole = self._ball((i,), radius)
+            inner_sys, fixed, _ = self._local(ball, self.W)
+            if self.backend.capabilities.kind_for(inner_sys) is DomainKind.OUTER:
+                break
+            inner = self._domains(inner_sys, fixed)
+            if inner is None or not inner.feasible:
+                break
+            ilo, ihi = self._ends(inner, self.names[i], i)
+            if whole:
+                self._tighten(ball, inner)
+                return ilo, ihi
+            outer_sys, _, _ = self._local(ball, None)
+            outer = self._domains(outer_sys, {})
+            if outer is not None and outer.feasible:
+                self._tighten(ball, outer)
+            lo, hi = self.D[i]
+            needs = self.choice.needs(lo, hi, self.prev[i])
+            if all(ilo - tol <= x <= ihi + tol for x in needs):
+                return (max(lo, ilo) if lo < ilo else lo, min(hi, ihi) if hi > ihi else hi)
+        return self.component_domains(i)
+
+    def _ends(self, d: Domains, name: str, i: int) -> Bounds:
+        lo, hi = d.bounds[name]
+        dlo, dhi = self.D[i]
+        return (dlo if lo is None else lo, dhi if hi is None else hi)
+
+    def _tighten(self, ball: Iterable[int], d: Domains) -> None:
+        for v in ball:
+            lo, hi = self._ends(d, self.names[v], v)
+            dlo, dhi = self.D[v]
+            nlo, nhi = max(lo, dlo), min(hi, dhi)
+            if nlo <= nhi:
+                self.D[v] = (nlo, nhi)
+
+    def component_domains(self, i: int) -> Bounds:
+        """The backend's domains of ``i``'s whole component under the assignment so far."""
+        if i not in self.fresh:
+            ball, _ = self._ball((i,), None)
+            system, fixed, _ = self._local(ball, self.T)
+            d = self._domains(system, fixed)
+            if d is None or not d.feasible:
+                self.dead_end(i, "its domain is empty given the values chosen so far")
+            for v in ball:
+                self.D[v] = self._ends(d, self.names[v], v)
+            self.fresh = ball
+        return self.D[i]
+
+    def dead_end(self, i: int, why: str) -> NoReturn:
+        name = self.names[i]
+        b = self.backend.name
+        if self.exact_kind:
+            raise BackendFailedError(f"backend '{b}' allowed values that leave no solution at "
+                                     f"{name} ({why}); its answers do not check exactly")
+        exact = ", ".join(exact_backends(self.system)) or "an exact backend"
+        raise DeadEndError(f"dead end at {name}: {why}; backend '{b}' gives outer domains "
+                           f"here, which do not promise a solution — use {exact}",
+                           variable=name, backend=b)
+
+    # --- the run -------------------------------------------------------------------------
+
+    def assign(self, i: int, x: Fraction) -> None:
+        self.assigned[i] = x
+        self.D[i] = (x, x)
+        self.fresh = set()
+        if self.T[i] != x:
+            self.T[i] = x
+            for r in self.g.var_rows[i]:
+                if self._broken(r, self.T):
+                    self.violated.add(r)
+                else:
+                    self.violated.discard(r)
+
+    def pick(self, i: int, rng: random.Random) -> Fraction:
+        lo, hi = self.D[i]
+        prev = self.prev[i]
+        if not self.attainable(i, self.choice.needs(lo, hi, prev)):
+            if self.exact_kind and self.W is not None:
+                lo, hi = self.refine(i)
+            else:
+                lo, hi = self.component_domains(i)
+        x = self.choice.choose(lo, hi, prev, rng)
+        if self.W is not None and self.W[i] == x:
+            return x
+        W = self.repair({i: x})
+        if W is not None:
+            self.W = W
+            return x
+        if self.W is None or not self.exact_kind:
+            self.W = None  # outer: carry on unproven; the final check decides
+            return x
+        return self.nudge(i, x)
+
+    def nudge(self, i: int, x: Fraction) -> Fraction:
+        """A float end that fails the exact check: move towards ``W[i]`` (exact) until
+        the result checks."""
+        assert self.W is not None
+        w = self.W[i]
+        for frac in (Fraction(1, 10**6), Fraction(1, 1000), Fraction(1, 2)):
+            a, b = sorted((x + (w - x) * frac / 2, x + (w - x) * frac))
+            y = simplest_between(a, b)
+            W = self.repair({i: y})
+            if W is not None:
+                self.W = W
+                return y
+        return w
+
+    def run(self) -> Solution:
+        for r in self.violated:
+            if all(not self._free(i) for i in self.g.row_vars[r]):
+                row = self.system.rows[r]
+                pinned = [f"fixed:{self.names[i]}" for i in self.g.row_vars[r] if i in self.pins]
+                raise InconsistentError(f"the fixed and frozen values break {row.origin}",
+                                        conflict=[row.origin, *pinned])
+        keeps = self.choice.keeps_previous
+        if not (keeps and not self.violated):
+            self.W = self.repair({})
+            if self.W is None and self.exact_kind:
+                self._no_witness()
+            rng = random.Random(self.strategy.seed)
+            for name in variable_order(self.model, self.strategy.order):
+                i = self.index[name]
+                if not self._free(i):
+                    continue
+                if keeps and not self.violated:
+                    break  # the shortcut: every remaining previous value is kept
+                self.assign(i, self.pick(i, rng))
+        return self.finish()
+
+    def _no_witness(self) -> None:
+        fixed = {self.names[i]: x for i, x in self.assigned.items()}
+        res = self.backend.feasible(self.system, fixed)
+        if res.status is Status.INFEASIBLE:
+            raise InconsistentError("the constraints with the frozen and fixed values are "
+                                    "inconsistent", conflict=res.conflict)
+        if res.witness is not None:
+            W = [Fraction(res.witness[n]) for n in self.names]
+            if not evaluate(self.system, dict(zip(self.names, W, strict=True))):
+                self.W = W
+
+    def finish(self) -> Solution:
+        T = self.T
+        changed = [i for i in range(len(T)) if T[i] != self.prev[i]]
+        rows = set(self.checked)
+        for i in changed:
+            rows.update(self.g.var_rows[i])
+        sub = LinearSystem(self.system.variables, tuple(self.system.rows[r] for r in sorted(rows)))
+        values = dict(zip(self.names, T, strict=True))
+        bad = evaluate(sub, values)
+        if bad:
+            worst = bad[0]
+            row = next(r for r in sorted(rows) if self.system.rows[r].origin == worst.origin)
+            culprits = [i for i in self.g.row_vars[row] if i not in self.pins] or \
+                list(self.g.row_vars[row])
+            self.dead_end(culprits[-1], f"{worst.origin} is broken by "
+                          f"{fraction_text(worst.amount)}")
+        new = self.model.with_assignment({self.names[i]: T[i] for i in changed},
+                                         keep_system=True)
+        return Solution(new, tuple(self.names[i] for i in changed))
+
+
+def resolve(model: Model, strategy: Strategy | None = None,
+            backend: str | Backend | None = None, *, fixed: Mapping[str, Fraction] | None = None,
+            domains: Domains | None = None, suspects: Iterable[str] | None = None) -> Solution:
+    """Re-solve ``model`` by ``strategy`` (default: the model's own) with ``fixed`` pinned.
+
+    ``domains``: known domains of ``model`` (with its freezes, without ``fixed``) from
+    an exact or outer backend, which the engine uses as bounds to start from.
+    ``suspects``: the caller's promise that the previous animation satisfies every row
+    not touching these variables (the session passes the moved ones), so only those
+    rows need checking up front. Raises :class:`InconsistentError` when the frozen and
+    fixed values admit no solution, :class:`DeadEndError` when an outer backend leads
+    the engine to a dead end.
+    """
+    b = backend_for(backend, model)
+    run = _Run(model, strategy or model.strategy, b, dict(fixed or {}), domains, suspects)
+    return run.run()
+
+
+def solve(model: Model, strategy: Strategy | None = None,
+          backend: str | Backend | None = None) -> Model:
+    """The animation re-solved by ``strategy`` (default: the model's own), checked exactly.
+
+    Frozen variables keep their values; with ``closest`` an animation that already
+    satisfies every constraint comes back unchanged.
+    """
+    return resolve(model, strategy, backend).model

@@ -1,0 +1,107 @@
+"""Variable orders and value choices, registered by name like backends.
+
+``@order("name")`` and ``@value("name")`` add one; :func:`get_order` /
+:func:`get_value` look one up and refuse an unknown name with the list of known
+ones. Orders combine with ``+`` (``"by_parameter+time_first"``: sort by the first,
+break ties with the next); any order combines with any value choice.
+"""
+
+from __future__ import annotations
+
+import random
+from collections.abc import Callable
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import TYPE_CHECKING, Any
+
+from fesinc.errors import ModelError
+
+if TYPE_CHECKING:
+    from fesinc.model.animation import Model
+
+SortKey = Callable[[str], tuple[Any, ...]]
+OrderFactory = Callable[["Model"], SortKey]
+"""An order: given the model, a sort key per variable name (``ID.t`` / ``ID.v``)."""
+
+Choose = Callable[[Fraction, Fraction, Fraction, random.Random], Fraction]
+"""A value choice: ``(lo, hi, previous, rng) -> value`` inside ``[lo, hi]``."""
+
+Needs = Callable[[Fraction, Fraction, Fraction], tuple[Fraction, ...]]
+"""The points of ``[lo, hi]`` a choice depends on: when each is attainable under the
+assignments so far, a choice made on a *superset* ``[lo, hi]`` of the true domain is
+the choice on the true domain (the engine then needs no fresh domain)."""
+
+
+@dataclass(frozen=True, slots=True)
+class ValueChoice:
+    """A registered value choice.
+
+    ``keeps_previous``: a previous value that is still feasible is kept (``closest``),
+    which allows the engine's shortcut of keeping all remaining previous values at
+    once when they are feasible together.
+    """
+
+    name: str
+    choose: Choose
+    needs: Needs
+    keeps_previous: bool = False
+
+
+_ORDERS: dict[str, OrderFactory] = {}
+_VALUES: dict[str, ValueChoice] = {}
+
+
+def order(name: str) -> Callable[[OrderFactory], OrderFactory]:
+    """Decorator: register an order factory under ``name``."""
+    if "+" in name or "." in name:
+        raise ValueError(f"order name {name!r} must not contain '+' or '.'")
+
+    def deco(fn: OrderFactory) -> OrderFactory:
+        _ORDERS[name] = fn
+        return fn
+
+    return deco
+
+
+def value(name: str, *, needs: Needs | None = None,
+          keeps_previous: bool = False) -> Callable[[Choose], Choose]:
+    """Decorator: register a value choice; ``needs`` defaults to both domain ends."""
+
+    def deco(fn: Choose) -> Choose:
+        _VALUES[name] = ValueChoice(name, fn, needs or (lambda lo, hi, prev: (lo, hi)),
+                                    keeps_previous)
+        return fn
+
+    return deco
+
+
+def orders() -> list[str]:
+    """The registered order names (combine them with ``+``; or give a variable list)."""
+    return list(_ORDERS)
+
+
+def values() -> list[str]:
+    """The registered value-choice names."""
+    return list(_VALUES)
+
+
+def get_order(name: str) -> list[OrderFactory]:
+    """The factories of ``name`` (``a+b`` gives two); unknown names raise ``ModelError``."""
+    parts = [p.strip() for p in name.split("+")]
+    out = []
+    for part in parts:
+        if part not in _ORDERS:
+            raise ModelError(f"unknown order {part!r}; known orders: {', '.join(_ORDERS)} "
+                             "(combine with '+', or give a list of variables)",
+                             where="strategy.order")
+        out.append(_ORDERS[part])
+    return out
+
+
+def get_value(name: str) -> ValueChoice:
+    """The value choice ``name``; unknown names raise ``ModelError`` listing the known ones."""
+    try:
+        return _VALUES[name]
+    except KeyError:
+        raise ModelError(f"unknown value choice {name!r}; known value choices: "
+                         f"{', '.join(_VALUES)}", where="strategy.value") from None
