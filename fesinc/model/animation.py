@@ -311,4 +311,6 @@ def compile_model(model: Model, *, freezes: bool = True) -> LinearSystem:
         for name in sorted(model.frozen_variables, key=index.__getitem__):
             rows.append(Row(((index[name], one),), values[name], values[name], f"frozen:{name}",
                             Source.FROZEN))
-    return LinearSystem(variables, tuple(rows))
+    resolution = tuple((f"{c.id}.v", step) for c in model.control_points
+                       if (step := model.parameter[c.parameter].resolution) is not None)
+    return LinearSystem(variables, tuple(rows), resolution, 1 / model.fps)

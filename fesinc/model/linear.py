@@ -11,7 +11,7 @@ system knows any solver.
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import StrEnum
 from fractions import Fraction
 from functools import cached_property
@@ -102,10 +102,18 @@ class CSR:
 
 @dataclass(frozen=True)
 class LinearSystem:
-    """Rows over numbered variables; ``variables[i]`` is the name of variable ``i``."""
+    """Rows over numbered variables; ``variables[i]`` is the name of variable ``i``.
+
+    ``resolution`` and ``frame`` are hints for lattice backends, carried along by
+    :meth:`with_fixed`, :meth:`without` and :meth:`only`: the declared value step
+    of variables whose parameter sets one (``("ID.v", step)``, from
+    ``Parameter.resolution``) and the animation's frame duration (``1/fps``).
+    """
 
     variables: tuple[str, ...]
     rows: tuple[Row, ...]
+    resolution: tuple[tuple[str, Fraction], ...] = ()
+    frame: Fraction | None = None
 
     @cached_property
     def index(self) -> dict[str, int]:
@@ -130,17 +138,17 @@ class LinearSystem:
         for name, value in fixed.items():
             i = self.index[name]
             extra.append(Row(((i, Fraction(1)),), value, value, f"fixed:{name}", Source.FIXED))
-        return LinearSystem(self.variables, self.rows + tuple(extra))
+        return replace(self, rows=self.rows + tuple(extra))
 
     def without(self, origins: Iterable[str]) -> LinearSystem:
         """This system with every row of the given origins dropped."""
         drop = set(origins)
-        return LinearSystem(self.variables, tuple(r for r in self.rows if r.origin not in drop))
+        return replace(self, rows=tuple(r for r in self.rows if r.origin not in drop))
 
     def only(self, origins: Iterable[str]) -> LinearSystem:
         """Just the rows of the given origins (for conflict re-checks)."""
         keep = set(origins)
-        return LinearSystem(self.variables, tuple(r for r in self.rows if r.origin in keep))
+        return replace(self, rows=tuple(r for r in self.rows if r.origin in keep))
 
     @cached_property
     def origins(self) -> tuple[str, ...]:
