@@ -1,0 +1,172 @@
+"""ARKit blendshape CSV as written by Epic's Live Link Face app: read into a recording.
+
+Layout: a header ``Timecode,BlendShapeCount,EyeBlinkLeft,...`` then one row per
+frame, ``Timecode`` as ``HH:MM:SS:FF.fff`` (``FF`` the frame within the second at
+the app's frame rate, ``.fff`` a sub-frame phase), ``BlendShapeCount`` an integer,
+then one number per column.
+
+- Blendshape columns are matched to the 52 ARKit names case-insensitively
+  (``EyeBlinkLeft`` = ``eyeBlinkLeft``) and become parameters named in ARKit's own
+  camelCase spelling, range ``[0, 1]`` (widened to any recorded value outside it).
+- The nine rotation columns (``HeadYaw``, ``HeadPitch``, ``HeadRoll``,
+  ``LeftEyeYaw``, ... ``RightEyeRoll``) become ``headYaw`` ... ``rightEyeRoll`` with
+  values as written (radians in the app's current versions), default range ``[-1, 1]``
+  widened to the recorded values.
+- Any other column is not imported and is named in the report's notes.
+- Times: the timecode is read as a frame count, ``((HH*60 + MM)*60 + SS)*fps + FF``
+  (the sub-frame phase is dropped: one row is one frame), relative to the first row.
+  ``fps`` is given by the caller (``fesinc import --fps``) or inferred: the smallest
+  usual rate (24, 25, 30, 48, 50, 60, 120) above every ``FF`` seen, 60 (the app's
+  default) when the take is too short to show one.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import re
+from fractions import Fraction
+from pathlib import Path
+
+from fesinc.errors import FormatError
+from fesinc.interop.recording import Recording, Sample, Track
+
+#: The 52 ARKit blendshapes (ARFaceAnchor.BlendShapeLocation), in Live Link Face's order.
+BLENDSHAPES: tuple[str, ...] = (
+    "eyeBlinkLeft", "eyeLookDownLeft", "eyeLookInLeft", "eyeLookOutLeft", "eyeLookUpLeft",
+    "eyeSquintLeft", "eyeWideLeft", "eyeBlinkRight", "eyeLookDownRight", "eyeLookInRight",
+    "eyeLookOutRight", "eyeLookUpRight", "eyeSquintRight", "eyeWideRight", "jawForward",
+    "jawRight", "jawLeft", "jawOpen", "mouthClose", "mouthFunnel", "mouthPucker", "mouthRight",
+    "mouthLeft", "mouthSmileLeft", "mouthSmileRight", "mouthFrownLeft", "mouthFrownRight",
+    "mouthDimpleLeft", "mouthDimpleRight", "mouthStretchLeft", "mouthStretchRight",
+    "mouthRollLower", "mouthRollUpper", "mouthShrugLower", "mouthShrugUpper", "mouthPressLeft",
+    "mouthPressRight", "mouthLowerDownLeft", "mouthLowerDownRight", "mouthUpperUpLeft",
+    "mouthUpperUpRight", "browDownLeft", "browDownRight", "browInnerUp", "browOuterUpLeft",
+    "browOuterUpRight", "cheekPuff", "cheekSquintLeft", "cheekSquintRight", "noseSneerLeft",
+    "noseSneerRight", "tongueOut",
+)
+#: Head and eye rotations Live Link Face appends after the blendshapes.
+ROTATIONS: tuple[str, ...] = (
+    "headYaw", "headPitch", "headRoll", "leftEyeYaw", "leftEyePitch", "leftEyeRoll",
+    "rightEyeYaw", "rightEyePitch", "rightEyeRoll",
+)
+USUAL_RATES = (24, 25, 30, 48, 50, 60, 120)
+DEFAULT_FPS = 60
+
+_CANONICAL = {n.lower(): n for n in (*BLENDSHAPES, *ROTATIONS)}
+_TIMECODE = re.compile(r"^(\d+):(\d\d):(\d\d)[:;](\d+)(?:\.(\d+))?$")
+
+
+def _fail(source: str, line: int, message: str) -> FormatError:
+    return FormatError(message, file=source, path=f"line {line}")
+
+
+def read_arkit(path: str | os.PathLike[str], fps: int | None = None) -> Recording:
+    """Read a Live Link Face CSV file (see the module docstring)."""
+    try:
+        text = Path(path).read_text(encoding="utf-8-sig")
+    except OSError as exc:
+        raise FormatError(f"cannot read: {exc.strerror or exc}", file=str(path)) from None
+    except UnicodeDecodeError as exc:
+        raise FormatError(f"not UTF-8 text ({exc.reason})", file=str(path)) from None
+    return parse_arkit(text, str(path), Path(path).stem, fps)
+
+
+def _timecode(text: str, source: str, line: int) -> tuple[int, int, int, int]:
+    m = _TIMECODE.match(text.strip())
+    if not m:
+        raise _fail(source, line, f"timecode {text!r} is not HH:MM:SS:FF.fff")
+    h, mi, s, ff = (int(m.group(k)) for k in range(1, 5))
+    if mi >= 60 or s >= 60:
+        raise _fail(source, line, f"timecode {text!r} has minutes or seconds >= 60")
+    return h, mi, s, ff
+
+
+def parse_arkit(text: str, source: str = "<string>", name: str = "",
+                fps: int | None = None) -> Recording:
+    """Parse Live Link Face CSV text; every error names ``source`` and the line."""
+    if fps is not None and (not isinstance(fps, int) or fps <= 0):
+        raise FormatError(f"fps must be a positive integer (a timecode rate), got {fps!r}",
+                          file=source, path="fps")
+    rows = list(csv.reader(io.StringIO(text)))
+    numbered = [(k, r) for k, r in enumerate(rows, start=1) if any(c.strip() for c in r)]
+    if not numbered:
+        raise FormatError("empty file: expected a header 'Timecode,BlendShapeCount,...'",
+                          file=source)
+    hline, header = numbered[0]
+    cols = [c.strip() for c in header]
+    lower = [c.lower() for c in cols]
+    for required in ("Timecode", "BlendShapeCount"):
+        if required.lower() not in lower:
+            raise _fail(source, hline, f"missing column '{required}' in the header (is this "
+                                       "a Live Link Face CSV?)")
+    seen: dict[str, int] = {}
+    for k, c in enumerate(lower):
+        if c in seen:
+            raise _fail(source, hline, f"column '{cols[k]}' appears twice")
+        seen[c] = k
+    i_tc, i_count = seen["timecode"], seen["blendshapecount"]
+    channels = [(k, _CANONICAL[c]) for k, c in enumerate(lower) if c in _CANONICAL]
+    unknown = [cols[k] for k, c in enumerate(lower)
+               if c not in _CANONICAL and k not in (i_tc, i_count)]
+    if not channels:
+        raise _fail(source, hline, "no ARKit blendshape column in the header")
+    stamps: list[tuple[int, tuple[int, int, int, int]]] = []
+    values: list[list[Fraction]] = []
+    for line, row in numbered[1:]:
+        if len(row) != len(cols):
+            raise _fail(source, line, f"the row has {len(row)} fields but the header has "
+                                      f"{len(cols)} columns (missing or extra column)")
+        stamps.append((line, _timecode(row[i_tc], source, line)))
+        try:
+            int(row[i_count])
+        except ValueError:
+            raise _fail(source, line, f"BlendShapeCount {row[i_count]!r} is not an "
+                                      "integer") from None
+        out: list[Fraction] = []
+        for k, _pname in channels:
+            cell = row[k].strip()
+            try:
+                out.append(Fraction(cell))
+            except (ValueError, ZeroDivisionError):
+                raise _fail(source, line, f"column {cols[k]} value {cell!r} is not a "
+                                          "number") from None
+        values.append(out)
+    if not values:
+        raise _fail(source, hline, "no data rows after the header")
+    rate = fps if fps is not None else _infer_fps(stamps)
+    frames: list[int] = []
+    for line, (h, mi, s, ff) in stamps:
+        if ff >= rate:
+            raise _fail(source, line, f"timecode frame {ff} is not below the frame rate "
+                                      f"{rate} (give the take's rate with --fps)")
+        f = ((h * 60 + mi) * 60 + s) * rate + ff
+        if frames and f <= frames[-1]:
+            raise _fail(source, line, f"timecode does not advance (frame {f} after "
+                                      f"{frames[-1]} at {rate} fps)")
+        frames.append(f)
+    first = frames[0]
+    tracks: list[Track] = []
+    rotations = set(ROTATIONS)
+    for col, (_k, pname) in enumerate(channels):
+        run: tuple[Sample, ...] = tuple((f - first, vals[col])
+                                        for f, vals in zip(frames, values, strict=True))
+        lo, hi = (Fraction(-1), Fraction(1)) if pname in rotations else (Fraction(0), Fraction(1))
+        tracks.append(Track(name=pname, lo=lo, hi=hi, runs=(run,)))
+    notes = []
+    if fps is None:
+        notes.append(f"fps {rate} inferred from the timecodes (override with --fps)")
+    if unknown:
+        notes.append("columns not imported (not ARKit blendshapes or rotations): "
+                     + ", ".join(unknown))
+    return Recording(name=name, source=source, fps=Fraction(rate),
+                     frames=frames[-1] - first + 1, tracks=tuple(tracks), notes=tuple(notes))
+
+
+def _infer_fps(stamps: list[tuple[int, tuple[int, int, int, int]]]) -> int:
+    seconds = {(h, m, s) for _, (h, m, s, _ff) in stamps}
+    top = max(ff for _, (_h, _m, _s, ff) in stamps)
+    if len(seconds) < 2:  # no wrap seen: cannot tell
+        return max(DEFAULT_FPS, next((r for r in USUAL_RATES if r > top), top + 1))
+    return next((r for r in USUAL_RATES if r > top), top + 1)

@@ -1,0 +1,235 @@
+"""``fesinc import`` and ``fesinc export``: recordings in, FAP / glTF / CSV out.
+
+:func:`register` adds both commands to the ``fesinc`` app (``fesinc/cli.py`` calls it);
+errors follow the shared rules of :mod:`fesinc.cli_support` (one ``error:`` line,
+exit 2).
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from fesinc.cli_support import (
+    JsonOption,
+    load_model,
+    note,
+    output_path,
+    parse_number,
+    print_json,
+    progress,
+    set_current_file,
+)
+from fesinc.errors import FormatError
+
+IMPORT_FORMATS = ("fap", "arkit")
+EXPORT_FORMATS = ("fap", "gltf", "csv")
+DEFAULT_TOLERANCE = "0.5%"
+
+
+def _import_format(file: Path, given: str | None) -> str:
+    if given is not None:
+        if given not in IMPORT_FORMATS:
+            raise FormatError(f"unknown format {given!r} (choose {', '.join(IMPORT_FORMATS)})",
+                              path="--format")
+        return given
+    suffix = file.suffix.lower()
+    if suffix == ".fap":
+        return "fap"
+    if suffix == ".csv":
+        return "arkit"
+    raise FormatError("cannot tell the format from the file name (.fap or .csv); give "
+                      "--format fap|arkit", file=str(file))
+
+
+def _export_format(out: Path, given: str | None) -> str:
+    if given is not None:
+        if given not in EXPORT_FORMATS:
+            raise FormatError(f"unknown format {given!r} (choose {', '.join(EXPORT_FORMATS)})",
+                              path="--format")
+        return given
+    suffix = out.suffix.lower()
+    found = {".fap": "fap", ".csv": "csv", ".gltf": "gltf", ".glb": "gltf"}.get(suffix)
+    if found is None:
+        raise FormatError("cannot tell the format from the output name (.fap, .csv, .gltf, "
+                          ".glb); give --format fap|gltf|csv", path="-o")
+    return found
+
+
+def _positive(text: str | None, option: str) -> Fraction | None:
+    if text is None:
+        return None
+    value = parse_number(text, option)
+    if value <= 0:
+        raise FormatError(f"must be positive, got {text}", path=option)
+    return value
+
+
+def _print_import(report: Any, out: Path | None) -> None:
+    from rich.console import Console
+    from rich.markup import escape
+    from rich.table import Table
+
+    from fesinc.model.numbers import fraction_text
+
+    def num(x: Fraction) -> str:
+        return str(x.numerator) if x.denominator == 1 else f"{float(x):.4g}"
+
+    faps = any(p.fap is not None for p in report.parameters)
+    gaps = any(p.gaps for p in report.parameters)
+    table = Table(title=escape(f"{report.source}: {report.frames} frames at "
+                               f"{fraction_text(report.fps)} fps, tolerance {report.tolerance}"))
+    table.add_column("parameter", no_wrap=True)
+    if faps:
+        table.add_column("FAP", justify="right")
+    for col in ("samples", "CPs", "tolerance", "max error"):
+        table.add_column(col, justify="right")
+    if gaps:
+        table.add_column("no data (frames)")
+    for p in report.parameters:
+        row = [escape(p.name)]
+        if faps:
+            row.append("" if p.fap is None else str(p.fap))
+        row += [str(p.samples), str(p.cps), num(p.tolerance), num(p.max_error)]
+        if gaps:
+            row.append(", ".join(f"{a}-{b}" if a != b else str(a) for a, b in p.gaps))
+        table.add_row(*row)
+    console = Console()
+    console.print(table)
+    ratio = report.cps / report.samples if report.samples else 0.0
+    console.print(f"{len(report.parameters)} parameters, {report.samples} samples -> "
+                  f"{report.cps} control points ({ratio:.1%}); every parameter within its "
+                  "tolerance")
+    for line in report.notes:
+        console.print(f"note: {escape(line)}")
+    console.print(f"wrote {escape(str(out))}" if out is not None
+                  else "no -o given: the model was not written")
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``import`` and ``export`` to ``app``."""
+
+    @app.command("import")
+    def import_(
+        file: Annotated[Path, typer.Argument(help="A .fap file or a Live Link Face .csv.",
+                                             show_default=False)],
+        out: Annotated[Path | None, typer.Option(
+            "-o", "--out", metavar="OUT.json", show_default=False,
+            help="The fesinc model to write (atomically); without it, only the report.")] = None,
+        tolerance: Annotated[str, typer.Option(
+            "--tolerance", "-t", metavar="E|P%",
+            help="Maximum fit error: E in each parameter's units, or P% of each "
+                 "parameter's range.")] = DEFAULT_TOLERANCE,
+        fmt: Annotated[str | None, typer.Option(
+            "--format", "-f", metavar="fap|arkit", show_default=False,
+            help="Input format; default: from the suffix (.fap, .csv).")] = None,
+        fps: Annotated[int | None, typer.Option(
+            "--fps", metavar="N", show_default=False,
+            help="Frame rate of a CSV take's timecodes; default: inferred (60 if unsure).")
+        ] = None,
+        as_json: JsonOption = False,
+    ) -> None:
+        """Import a recording as a fesinc model: an optimal piecewise-linear fit per channel.
+
+        Each channel gets the fewest control points (on recorded frames) whose curve stays
+        within the tolerance of every sample; the report gives CPs and the error reached.
+        """
+        from fesinc.interop.recording import Tolerance, to_model
+        from fesinc.io import dumps
+        from fesinc.io.atomic import atomic_write
+
+        kind = _import_format(file, fmt)
+        tol = Tolerance.parse(tolerance)
+        output_path(out)
+        set_current_file(file)
+        with progress(f"fitting {file}", quiet=as_json):
+            if kind == "fap":
+                if fps is not None:
+                    raise FormatError("--fps applies to CSV takes only (a FAP file states its "
+                                      "rate)", path="--fps")
+                from fesinc.interop.fap import read_fap
+
+                recording = read_fap(file)
+            else:
+                from fesinc.interop.arkit import read_arkit
+
+                if fps is not None and fps <= 0:
+                    raise FormatError(f"must be positive, got {fps}", path="--fps")
+                recording = read_arkit(file, fps)
+            model, report = to_model(recording, tol)
+        if out is not None:
+            atomic_write(out, dumps(model))
+        if as_json:
+            print_json({**report.to_json(), "output": None if out is None else str(out)})
+        else:
+            _print_import(report, out)
+
+    @app.command("export")
+    def export(
+        file: Annotated[Path, typer.Argument(help="The animation file (JSON).",
+                                             show_default=False)],
+        out: Annotated[Path, typer.Option(
+            "-o", "--out", metavar="OUT", show_default=False,
+            help="The file to write (atomically).")],
+        fmt: Annotated[str | None, typer.Option(
+            "--format", "-f", metavar="fap|gltf|csv", show_default=False,
+            help="Output format; default: from OUT's suffix (.fap, .gltf/.glb, .csv).")] = None,
+        fps: Annotated[str | None, typer.Option(
+            "--fps", metavar="N", show_default=False,
+            help="Frames per second for fap/csv; default: the animation's.")] = None,
+        base: Annotated[Path | None, typer.Option(
+            "--model", metavar="FACE.glb", show_default=False,
+            help="gltf: animate this glTF/GLB's morph targets whose names match the "
+                 "parameters; default: a placeholder mesh.")] = None,
+        as_json: JsonOption = False,
+    ) -> None:
+        """Export an animation: MPEG-4 FAP, glTF 2.0 morph-target animation, or CSV."""
+        from fesinc.io.atomic import atomic_write
+
+        kind = _export_format(out, fmt)
+        rate = _positive(fps, "--fps")
+        if base is not None and kind != "gltf":
+            raise FormatError("--model applies to the gltf format only", path="--model")
+        if rate is not None and kind == "gltf":
+            raise FormatError("--fps does not apply to gltf (its keyframes are the CP times)",
+                              path="--fps")
+        output_path(out)
+        model = load_model(file)
+        summary: dict[str, Any] = {"output": str(out), "format": kind}
+        with progress(f"exporting {out}", quiet=as_json):
+            if kind == "csv":
+                from fesinc.interop.export_csv import csv_text
+
+                text = csv_text(model, rate)
+                atomic_write(out, text)
+                summary["frames"] = text.count("\n") - 1
+                summary["parameters"] = [p.name for p in model.parameters]
+            elif kind == "fap":
+                from fesinc.interop.fap import fap_parameters, fap_text
+
+                text = fap_text(model, rate)
+                atomic_write(out, text)
+                mapped = {name for _, name in fap_parameters(model)}
+                summary["frames"] = (text.count("\n") - 1) // 2
+                summary["parameters"] = [p.name for p in model.parameters if p.name in mapped]
+                summary["skipped"] = [p.name for p in model.parameters if p.name not in mapped]
+            else:
+                from fesinc.interop.gltf import gltf_bytes
+
+                data, rep = gltf_bytes(model, base=base, binary=out.suffix.lower() == ".glb")
+                atomic_write(out, data)
+                summary["keyframes"] = rep.keyframes
+                summary["meshes"] = {name: list(targets) for name, targets in rep.meshes}
+                summary["skipped"] = list(rep.unmatched)
+        if as_json:
+            print_json(summary)
+            return
+        what = (f"{summary['frames']} frames" if "frames" in summary
+                else f"{summary['keyframes']} keyframes")
+        note(f"wrote {out} ({kind}, {what})")
+        if summary.get("skipped"):
+            reason = "no FAP number" if kind == "fap" else "no matching morph target"
+            note(f"not exported ({reason}): {', '.join(summary['skipped'])}")

@@ -1,0 +1,203 @@
+"""A recording (sampled channels) and its import into a fesinc model through the fit.
+
+Readers (:mod:`fesinc.interop.fap`, :mod:`fesinc.interop.arkit`) turn a file into a
+:class:`Recording`: per channel, runs of ``(frame, value)`` samples. A *run* is a
+stretch of frames where the file has a value; between runs the file has none (a FAP
+masked off, say). :func:`to_model` fits every run on its own with
+:func:`fesinc.interop.fit.fit_polyline`, so both ends of every run are CPs and no CP
+is ever placed where the file had no sample. Inside a gap the model's curve is, as
+every fesinc curve, the straight line between the CPs around it (before the first
+or after the last run it holds the end value): that line is interpolation, not
+data, and the report lists each gap so nobody mistakes it for a recording.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from fractions import Fraction
+from typing import Any
+
+from fesinc.errors import ModelError
+from fesinc.interop.fit import fit_polyline
+from fesinc.model.animation import ControlPoint, Model, Parameter
+from fesinc.model.numbers import fraction_text, to_fraction
+
+Sample = tuple[int, Fraction]
+
+
+@dataclass(frozen=True, slots=True)
+class Track:
+    """One recorded channel: the parameter it becomes and its runs of samples.
+
+    ``lo``/``hi`` are the default range; :func:`to_model` widens them to the observed
+    values. ``runs`` are non-empty tuples of ``(frame, value)``, frames increasing
+    within and across runs.
+    """
+
+    name: str
+    lo: Fraction
+    hi: Fraction
+    runs: tuple[tuple[Sample, ...], ...]
+    neutral: Fraction = Fraction(0)
+    fap: int | None = None
+    resolution: Fraction | None = None
+
+    @property
+    def samples(self) -> tuple[Sample, ...]:
+        return tuple(s for run in self.runs for s in run)
+
+
+@dataclass(frozen=True, slots=True)
+class Recording:
+    """What a reader found: frame rate, frame span, channels and remarks for the report.
+
+    Frames are numbered from 0 (readers shift the file's first frame to 0); time of
+    frame ``k`` is ``k / fps``.
+    """
+
+    name: str
+    source: str
+    fps: Fraction
+    frames: int  # number of frames in the file (last frame index + 1)
+    tracks: tuple[Track, ...]
+    notes: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class Tolerance:
+    """The fit's maximum error: absolute (parameter units) or a fraction of each range.
+
+    ``Tolerance.parse("0.02")`` is 0.02 units for every parameter; ``"1%"`` is 1% of
+    each parameter's range ``hi - lo`` (as imported), which suits files whose channels
+    have different units (FAPU displacements next to 1e-5 rad rotations). Not of the
+    recorded span: a channel that only jitters would then be fitted to its noise.
+    """
+
+    value: Fraction
+    relative: bool = False
+
+    def __post_init__(self) -> None:
+        if self.value < 0:
+            raise ModelError(f"tolerance must be >= 0, got {self}", where="tolerance")
+
+    @classmethod
+    def parse(cls, text: str | Fraction | int) -> Tolerance:
+        if isinstance(text, str) and text.strip().endswith("%"):
+            return cls(to_fraction(text.strip()[:-1], "tolerance") / 100, relative=True)
+        return cls(to_fraction(text, "tolerance"))
+
+    def absolute(self, lo: Fraction, hi: Fraction) -> Fraction:
+        """The tolerance in units for a parameter of range ``[lo, hi]``."""
+        return self.value * (hi - lo) if self.relative else self.value
+
+    def __str__(self) -> str:
+        return f"{fraction_text(self.value * 100)}%" if self.relative else fraction_text(self.value)
+
+
+@dataclass(frozen=True, slots=True)
+class ParameterReport:
+    """How one channel was fitted."""
+
+    name: str
+    fap: int | None
+    samples: int
+    cps: int
+    tolerance: Fraction  # absolute, in the parameter's units
+    max_error: Fraction
+    lo: Fraction
+    hi: Fraction
+    gaps: tuple[tuple[int, int], ...]  # inclusive frame ranges without a sample
+
+    def to_json(self) -> dict[str, Any]:
+        return {"parameter": self.name, "fap": self.fap, "samples": self.samples,
+                "cps": self.cps, "tolerance": self.tolerance, "max_error": self.max_error,
+                "range": [self.lo, self.hi],
+                "gaps": [list(g) for g in self.gaps]}
+
+
+@dataclass(frozen=True, slots=True)
+class ImportReport:
+    """The import as a whole: tolerance asked for, per-parameter fits, totals, notes."""
+
+    source: str
+    fps: Fraction
+    frames: int
+    tolerance: Tolerance
+    parameters: tuple[ParameterReport, ...]
+    notes: tuple[str, ...] = field(default=())
+
+    @property
+    def samples(self) -> int:
+        return sum(p.samples for p in self.parameters)
+
+    @property
+    def cps(self) -> int:
+        return sum(p.cps for p in self.parameters)
+
+    @property
+    def max_error(self) -> Fraction:
+        return max((p.max_error for p in self.parameters), default=Fraction(0))
+
+    def to_json(self) -> dict[str, Any]:
+        return {"source": self.source, "fps": self.fps, "frames": self.frames,
+                "tolerance": str(self.tolerance), "samples": self.samples, "cps": self.cps,
+                "max_error": self.max_error,
+                "parameters": [p.to_json() for p in self.parameters],
+                "notes": list(self.notes)}
+
+
+def _gaps(runs: Sequence[Sequence[Sample]], frames: int) -> tuple[tuple[int, int], ...]:
+    out: list[tuple[int, int]] = []
+    edge = 0
+    for run in runs:
+        if run[0][0] > edge:
+            out.append((edge, run[0][0] - 1))
+        edge = run[-1][0] + 1
+    if edge < frames:
+        out.append((edge, frames - 1))
+    return tuple(out)
+
+
+def to_model(recording: Recording,
+             tolerance: Tolerance | Fraction | str = "1%") -> tuple[Model, ImportReport]:
+    """Fit every track of ``recording`` within ``tolerance`` and build a fesinc model.
+
+    The model has no user constraints; its CP times are frames ``/ fps`` (so the
+    implicit ``min_gap = 1/fps`` holds), its duration the last frame's time (one frame
+    for a one-frame file), each range the union of the track's default range and its
+    observed values.
+    """
+    tol = tolerance if isinstance(tolerance, Tolerance) else Tolerance.parse(tolerance)
+    fps = recording.fps
+    params: list[Parameter] = []
+    cps: list[ControlPoint] = []
+    reports: list[ParameterReport] = []
+    for tr in recording.tracks:
+        values = [v for _, v in tr.samples]
+        if not values:
+            continue
+        lo, hi = min(tr.lo, *values), max(tr.hi, *values)
+        params.append(Parameter(name=tr.name, lo=lo, hi=hi,
+                                neutral=min(max(tr.neutral, lo), hi),
+                                fap=tr.fap, resolution=tr.resolution))
+        count = 0
+        worst = Fraction(0)
+        err = tol.absolute(lo, hi)
+        for run in tr.runs:
+            xs = [f for f, _ in run]
+            ys = [v for _, v in run]
+            fit = fit_polyline(xs, ys, err)
+            worst = max(worst, fit.max_error)
+            for k in fit.kept:
+                cps.append(ControlPoint(id=f"{tr.name}-{count}", parameter=tr.name,
+                                        t=Fraction(xs[k]) / fps, v=ys[k]))
+                count += 1
+        reports.append(ParameterReport(tr.name, tr.fap, len(values), count, err, worst, lo, hi,
+                                       _gaps(tr.runs, recording.frames)))
+    last = max(recording.frames - 1, 1)
+    model = Model(name=recording.name, duration=Fraction(last) / fps, fps=fps,
+                  parameters=tuple(params), control_points=tuple(cps))
+    report = ImportReport(recording.source, fps, recording.frames, tol, tuple(reports),
+                          recording.notes)
+    return model, report
