@@ -389,6 +389,32 @@ def load(path: str | os.PathLike[str]) -> Model:
     return loads(text, name)
 
 
+
+def constraint_from_json(obj: Any, model: Model, source: str = "<constraint>") -> Constraint:
+    """One constraint from its JSON object (as written in a file), for ``model``.
+
+    ``p`` / ``q`` of a ``relative_value`` default to the neutral values of the CPs'
+    parameters; a missing ``id`` is generated, unique in ``model``. Errors are
+    :class:`FormatError` naming ``source`` and the field.
+    """
+    r = _Reader(source)
+
+    def param_of(cp_id: str) -> Parameter | None:
+        cp = model.cp.get(cp_id)
+        return model.parameter.get(cp.parameter) if cp is not None else None
+
+    fields, cls = _parse_constraint(r, obj, "$", param_of)
+    if "id" not in fields:
+        fields["id"] = _generated_id(cls, fields, set(model.constraint) | set(model.cp))
+    made: Constraint = _build(r, "$", cls, **fields)
+    return made
+
+
+def generated_constraint_id(c: Constraint, taken: set[str]) -> str:
+    """The id a file would give ``c`` if it had none (``duration_ly1_ly2``), not in ``taken``."""
+    keys = ("cp", "from_cp", "to_cp", "span", "relative_to", "terms")
+    return _generated_id(type(c), {k: getattr(c, k) for k in keys if hasattr(c, k)}, taken)
+
 # --- writing ---------------------------------------------------------------------------------
 
 def _num(x: Fraction) -> Any:
