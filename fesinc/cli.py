@@ -60,7 +60,7 @@ from fesinc.cli_support import (
     progress,
     set_debug,
 )
-from fesinc.errors import FormatError, InconsistentError
+from fesinc.errors import FormatError, InconsistentError, ModelError
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -160,6 +160,13 @@ def _origin_label(model: Model, origin: str) -> str:
     return f"{origin} ({c.TYPE})" if c is not None else origin
 
 
+FileArgument = Annotated[Path, typer.Argument(
+    help="The animation file (JSON).", metavar="FILE", show_default=False)]
+OutOption = Annotated[Path | None, typer.Option(
+    "-o", "--out", metavar="OUT", show_default=False,
+    help="Write here (atomically) instead of stdout.")]
+
+
 # --- check -------------------------------------------------------------------------------------
 
 def _print_report(model: Model, file: Path, report: CheckReport) -> None:
@@ -200,7 +207,7 @@ def _violation_line(model: Model, v: Violation) -> str:
 
 @app.command()
 def check(
-    file: Annotated[Path, typer.Argument(help="The animation file (JSON).", show_default=False)],
+    file: FileArgument,
     backend: BackendOption = None,
     as_json: JsonOption = False,
 ) -> None:
@@ -279,7 +286,7 @@ def _print_domains(model: Model, file: Path, d: Domains) -> None:
 
 @app.command()
 def domains(
-    file: Annotated[Path, typer.Argument(help="The animation file (JSON).", show_default=False)],
+    file: FileArgument,
     backend: BackendOption = None,
     as_json: JsonOption = False,
 ) -> None:
@@ -324,11 +331,13 @@ def _strategy(model: Model, order: str | None, value: str | None, seed: int | No
     if value is not None and value not in strategies.values():
         raise FormatError(f"unknown value choice '{value}' (known: "
                           f"{', '.join(strategies.values())})", path="--value")
+    chosen = replace(base, order=new_order, value=value or base.value,
+                     seed=base.seed if seed is None else seed)
     try:
-        return replace(base, order=new_order, value=value or base.value,
-                       seed=base.seed if seed is None else seed)
-    except ValueError as exc:
-        raise FormatError(str(exc), path="--order") from None
+        replace(model, strategy=chosen)  # the model checks that the variables exist
+    except ModelError as exc:
+        raise FormatError(str(exc).split(": ", 1)[-1], path="--order") from None
+    return chosen
 
 
 def _write_model(model: Model, out: Path | None) -> None:
@@ -355,14 +364,9 @@ def _ensure_checks(model: Model, what: str) -> None:
         raise BackendFailedError(f"{what} produced an animation that does not check: {worst}")
 
 
-OutOption = Annotated[Path | None, typer.Option(
-    "-o", "--out", metavar="OUT", show_default=False,
-    help="Write here (atomically) instead of stdout.")]
-
-
 @app.command()
 def solve(
-    file: Annotated[Path, typer.Argument(help="The animation file (JSON).", show_default=False)],
+    file: FileArgument,
     out: OutOption = None,
     backend: BackendOption = None,
     order: Annotated[str | None, typer.Option(
@@ -416,9 +420,10 @@ def _find_block(block: str) -> Model:
 
 @app.command()
 def insert(
-    file: Annotated[Path, typer.Argument(help="The animation file (JSON).", show_default=False)],
+    file: FileArgument,
     block: Annotated[str, typer.Argument(
-        help="A block file, or the name of a block in the library.", show_default=False)],
+        help="A block file, or the name of a block in the library.", metavar="BLOCK",
+        show_default=False)],
     at: Annotated[str, typer.Option(
         "--at", metavar="SECONDS", show_default=False,
         help="Where the block starts, in seconds (exact: 1.5 or \"3/2\").")],
@@ -472,7 +477,7 @@ def _parameter_names(model: Model, chosen: Sequence[str] | None) -> list[str] | 
 
 @app.command()
 def plot(
-    file: Annotated[Path, typer.Argument(help="The animation file (JSON).", show_default=False)],
+    file: FileArgument,
     out: Annotated[Path | None, typer.Option(
         "-o", "--out", metavar="OUT.png|.svg|.pdf", show_default=False,
         help="The picture to write; default: FILE's name with .png, in this folder.")] = None,
@@ -498,8 +503,7 @@ def plot(
     d = _compute_domains(model, file, backend, False)
     inconsistent = not d.feasible and not d.bounds
     with progress(f"drawing {target}"):
-        data = plotting.render(model, None if inconsistent else d, names, fmt=fmt,
-                               title=f"{model.name or file.name}")
+        data = plotting.render(model, None if inconsistent else d, names, fmt=fmt)
     from fesinc.io.atomic import atomic_write
 
     atomic_write(target, data)
@@ -530,8 +534,10 @@ def backends_json() -> list[dict[str, Any]]:
     for reg in registry.registrations():
         caps = reg.capabilities
         av = reg.availability()
+        partial = not caps.shapes <= caps.exact_shapes
         rows.append({"name": reg.name, "kind": caps.domain_kind.value,
-                     "fallback_kind": caps.fallback_kind.value,
+                     "fallback_kind": caps.fallback_kind.value if partial else None,
+                     "exact_shapes": sorted(s.value for s in caps.exact_shapes & caps.shapes),
                      "shapes": sorted(s.value for s in caps.shapes),
                      "explains": caps.explains, "max_variables": caps.max_variables,
                      "available": av.ok, "reason": av.reason or None,
@@ -557,8 +563,8 @@ def list_backends(as_json: JsonOption = False) -> None:
     for col in ("name", "domains", "explains", "limit", "status"):
         table.add_column(col)
     for r in rows:
-        kind = r["kind"] if r["kind"] == r["fallback_kind"] else \
-            f"{r['kind']} ({r['fallback_kind']} beyond differences)"
+        kind = r["kind"] if r["fallback_kind"] is None else \
+            f"{r['kind']} on {'/'.join(r['exact_shapes'])} rows, else {r['fallback_kind']}"
         status = "[green]available[/]" if r["available"] else \
             f"[red]unavailable[/]: {escape(str(r['reason']))}"
         if r["name"] == chosen:

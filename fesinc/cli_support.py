@@ -293,17 +293,47 @@ def note(message: str) -> None:
 
 
 @contextmanager
+def native_stdout_to_stderr() -> Iterator[None]:
+    """Send what native solver libraries print on file descriptor 1 (HiGHS prints a
+    banner when first constructed) to stderr, so stdout carries only the command's
+    output (JSON, a model file) and can be piped."""
+    try:
+        sys.stdout.flush()
+        saved = os.dup(1)
+    except (OSError, ValueError):  # no real descriptor 1: nothing native can reach it
+        yield
+        return
+    try:
+        os.dup2(2, 1)
+        yield
+    finally:
+        _flush_c_stdio()
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+def _flush_c_stdio() -> None:
+    try:
+        import ctypes
+
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError, TypeError):  # no C library to flush (not POSIX)
+        pass
+
+
+@contextmanager
 def progress(description: str, *, quiet: bool = False) -> Iterator[None]:
-    """A rich spinner on stderr while long work runs, only when stderr is a terminal and
-    not ``quiet`` (``--json``); nothing at all otherwise."""
+    """Run long work: a rich spinner on stderr only when stderr is a terminal and not
+    ``quiet`` (``--json``), and native libraries' prints kept off stdout."""
     from rich.console import Console
 
     console = Console(stderr=True)
-    if quiet or not console.is_terminal:
-        yield
-        return
-    with console.status(description):
-        yield
+    with native_stdout_to_stderr():
+        if quiet or not console.is_terminal:
+            yield
+            return
+        with console.status(description):
+            yield
 
 
 def output_path(path: Path | None) -> Path | None:

@@ -80,6 +80,17 @@ def _label_places(cps: Sequence[ControlPoint], duration: float,
     return out
 
 
+def _bar(ax: Any, xs: list[float], ys: list[float], cap: str, finite: tuple[bool, bool],
+         lw: float) -> None:
+    """One domain bar with a cap at each finite end, so that where one CP's bar stops is
+    visible even where bars of neighbouring CPs overlap."""
+    ax.plot(xs, ys, color=DOMAIN, lw=lw, alpha=0.5, solid_capstyle="butt", zorder=2)
+    ends = [(x, y) for (x, y), keep in zip(zip(xs, ys, strict=True), finite, strict=True) if keep]
+    if ends:
+        ax.plot([e[0] for e in ends], [e[1] for e in ends], lw=0, marker=cap, ms=7, mew=1.2,
+                color=DOMAIN, zorder=2)
+
+
 def figure(model: Model, domains: Domains | None = None,
            parameters: Sequence[str] | None = None, *, title: str | None = None,
            width: float = 11.0) -> Any:
@@ -103,7 +114,7 @@ def figure(model: Model, domains: Domains | None = None,
     margin = duration * 0.01
     frozen = model.frozen_variables
     bounds = domains.bounds if domains is not None else {}
-    bar_lw = 3.2
+    bar_lw = 2.6
     seconds_per_point = (duration + 2 * margin) / (width * 72 * 0.92)
 
     for ax, name in zip(axes, names, strict=False):
@@ -159,11 +170,9 @@ def figure(model: Model, domains: Domains | None = None,
                 x0, x1 = _f(tlo, -margin), _f(thi, duration + margin)
                 y0, y1 = _f(vlo, lo - pad), _f(vhi, hi + pad)
                 if x1 > x0:
-                    ax.plot([x0, x1], [v, v], color=DOMAIN, lw=bar_lw, alpha=0.55,
-                            solid_capstyle="butt", zorder=2)
+                    _bar(ax, [x0, x1], [v, v], "|", (tlo is not None, thi is not None), bar_lw)
                 if y1 > y0:
-                    ax.plot([t, t], [y0, y1], color=DOMAIN, lw=bar_lw, alpha=0.55,
-                            solid_capstyle="butt", zorder=2)
+                    _bar(ax, [t, t], [y0, y1], "_", (vlo is not None, vhi is not None), bar_lw)
             ax.plot([t], [v], marker="s" if ft and fv else "o", ms=6.5 if ft and fv else 4.8,
                     color=FROZEN if ft or fv else POINT, mec="white", mew=0.7, zorder=5)
             ax.annotate(label, (t, v), xytext=(dx, dy), textcoords="offset points", ha=ha,
@@ -176,7 +185,7 @@ def figure(model: Model, domains: Domains | None = None,
         Line2D([], [], color=CURVE, lw=1.3, marker="o", ms=4.6, mec="white",
                label="curve through its control points"),
         Line2D([], [], color=HELD, lw=1, ls=":", label="held before the first / after the last"),
-        Line2D([], [], color=DOMAIN, lw=bar_lw, alpha=0.55, label="time domain (—) and value "
+        Line2D([], [], color=DOMAIN, lw=bar_lw, alpha=0.5, label="time domain (—) and value "
                "domain (|) of each CP"),
         Line2D([], [], color=FROZEN, lw=0, marker="s", ms=6.5, mec="white",
                label="frozen CP (time and value)"),
