@@ -1,21 +1,28 @@
-"""Regenerate examples/smile.json and examples/scene.json (kept in git; run by hand).
+"""Regenerate examples/smile.json, examples/scene.json and the block library
+examples/blocks/*.json (kept in git; run by hand).
 
 The smile follows the paper's trapezoid (application, release, relaxation) on the
-four mouth-corner parameters of its Figure 4; the scene chains several expressions
-on ten parameters with some of them frozen.
+four mouth-corner parameters of its Figure 4; the blink and the brow raise are
+blocks of the same kind on the eyelids and the brows. The scene is built by
+inserting those blocks (so it lists its block instances), plus neutral ends,
+constraints across expressions and some freezes.
 """
 
 from __future__ import annotations
 
 import json
 import sys
+from dataclasses import replace
+from fractions import Fraction
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from fesinc.blocks import insert_block  # noqa: E402
 from fesinc.io import dumps, loads  # noqa: E402
-from fesinc.model import evaluate  # noqa: E402
+from fesinc.io.jsonformat import constraint_from_json  # noqa: E402
+from fesinc.model import ControlPoint, Model, Strategy, evaluate  # noqa: E402
 
 
 def smile_parts(prefix: str, start: float, peak: float = 0.6) -> tuple[list, list]:
@@ -124,6 +131,12 @@ def brow_parts(prefix: str, at: float) -> tuple[list, list]:
     for k in range(4):
         cons.append({"id": f"{p}sync{k}", "type": "duration", "from": f"{p}l{k}",
                      "to": f"{p}r{k}", "in": [0, 0.04]})
+    cons += [
+        {"id": f"{p}down", "type": "duration", "from": f"{p}l2", "to": f"{p}l3",
+         "in": [0.3, 1.0]},
+        {"id": f"{p}rest0", "type": "value_range", "cp": f"{p}l0", "in": [0, 0]},
+        {"id": f"{p}rest3", "type": "value_range", "cp": f"{p}l3", "in": [0, 0]},
+    ]
     return cps, cons
 
 
@@ -149,6 +162,26 @@ def check(doc: dict, name: str) -> str:
     return dumps(model)
 
 
+EYES = [{"name": "eyelid_l_close", "range": [0, 1], "neutral": 0},
+        {"name": "eyelid_r_close", "range": [0, 1], "neutral": 0}]
+BROWS = [{"name": "brow_l_raise", "range": [-1, 1], "neutral": 0},
+         {"name": "brow_r_raise", "range": [-1, 1], "neutral": 0}]
+
+BLOCKS = {
+    "smile": ("smile", smile_parts("", 0), MOUTH),
+    "blink": ("blink", blink_parts("", 0), EYES),
+    "brow_raise": ("brow raise", brow_parts("", 0), BROWS),
+}
+
+
+def block_doc(name: str, parts: tuple[list, list], params: list) -> dict:
+    """A block file: times relative to its start, lasting until its last point."""
+    cps, cons = parts
+    return {"fesinc": 1, "name": name, "kind": "block",
+            "duration": max(c["t"] for c in cps), "fps": 25, "min_gap": 0.04,
+            "parameters": params, "control_points": cps, "constraints": cons}
+
+
 def main() -> None:
     cps, cons = smile_parts("", 0.5)
     smile = {"fesinc": 1, "name": "generic smile", "duration": 4.0, "fps": 25, "min_gap": 0.04,
@@ -156,28 +189,44 @@ def main() -> None:
              "frozen": [], "strategy": {"order": "time_first", "value": "closest", "seed": 0}}
     (ROOT / "examples" / "smile.json").write_text(check(smile, "smile.json"))
 
-    params = [*MOUTH,
-              {"name": "eyelid_l_close", "range": [0, 1], "neutral": 0},
-              {"name": "eyelid_r_close", "range": [0, 1], "neutral": 0},
-              {"name": "brow_l_raise", "range": [-1, 1], "neutral": 0},
-              {"name": "brow_r_raise", "range": [-1, 1], "neutral": 0}]
-    all_cps, all_cons = [], []
-    for parts in (smile_parts("s1_", 0.4), blink_parts("b1_", 1.5), brow_parts("r1_", 3.2),
-                  smile_parts("s2_", 5.6, 0.5), blink_parts("b2_", 6.2),
-                  blink_parts("b3_", 8.7)):
-        all_cps += parts[0]
-        all_cons += parts[1]
-    duration = 10.0
-    all_cps += neutral_ends(params, all_cps, duration)
-    all_cons.append({"id": "greet", "type": "duration", "from": "s1_ly1", "to": "r1_l0",
-                     "in": [1, 3]})
-    all_cons.append({"id": "blink_after_smile", "type": "duration", "from": "s2_ly1",
-                     "to": "b2_l0", "in": [0, 1]})
-    scene = {"fesinc": 1, "name": "greeting scene", "duration": duration, "fps": 25,
-             "parameters": params, "control_points": all_cps, "constraints": all_cons,
-             "frozen": ["b1_l0", "b1_r0", "r1_l0.t", "s1_ly0.t"],
-             "strategy": {"order": "left_to_right", "value": "closest", "seed": 0}}
-    (ROOT / "examples" / "scene.json").write_text(check(scene, "scene.json"))
+    folder = ROOT / "examples" / "blocks"
+    folder.mkdir(exist_ok=True)
+    blocks = {}
+    for stem, (name, parts, params) in BLOCKS.items():
+        text = check(block_doc(name, parts, params), f"blocks/{stem}.json")
+        (folder / f"{stem}.json").write_text(text)
+        blocks[stem] = loads(text, f"blocks/{stem}.json")
+
+    params = [*MOUTH, *EYES, *BROWS]
+    duration = 10
+    scene: Model = loads(json.dumps({"fesinc": 1, "name": "greeting scene",
+                                     "duration": duration, "fps": 25, "parameters": params,
+                                     "control_points": []}), "scene")
+    for stem, at, prefix in (("smile", "0.4", "s1_"), ("blink", "1.5", "b1_"),
+                             ("brow_raise", "3.2", "r1_"), ("smile", "5.6", "s2_"),
+                             ("blink", "6.2", "b2_"), ("blink", "8.7", "b3_")):
+        scene = insert_block(scene, blocks[stem], at, prefix)
+    # the second smile is a smaller one: peak 0.5, corners widened by half of it
+    smaller = {"s2_ly1.v": "0.5", "s2_ry1.v": "0.5", "s2_ly2.v": "0.4", "s2_ry2.v": "0.4",
+               "s2_lx1.v": "0.25", "s2_rx1.v": "0.25", "s2_lx2.v": "0.2", "s2_rx2.v": "0.2"}
+    scene = scene.with_assignment({k: Fraction(v) for k, v in smaller.items()})
+    ends = neutral_ends(params, [{"parameter": c.parameter, "t": c.t}
+                                 for c in scene.control_points], duration)
+    cross = [{"id": "greet", "type": "duration", "from": "s1_ly1", "to": "r1_l0", "in": [1, 3]},
+             {"id": "blink_after_smile", "type": "duration", "from": "s2_ly1", "to": "b2_l0",
+              "in": [0, 1]}]
+    scene = replace(
+        scene,
+        control_points=scene.control_points + tuple(
+            ControlPoint(id=e["id"], parameter=e["parameter"], t=Fraction(e["t"]),
+                         v=Fraction(e["v"])) for e in ends),
+        constraints=scene.constraints + tuple(constraint_from_json(c, scene) for c in cross),
+        frozen=("b1_l0", "b1_r0", "r1_l0.t", "s1_ly0.t"),
+        strategy=Strategy(order="left_to_right", value="closest", seed=0))
+    bad = evaluate(scene.system, scene.assignment())
+    if bad:
+        raise SystemExit(f"scene.json: the example violates {[(v.origin, v.amount) for v in bad]}")
+    (ROOT / "examples" / "scene.json").write_text(dumps(scene))
 
 
 if __name__ == "__main__":
