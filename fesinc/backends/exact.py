@@ -29,7 +29,7 @@ from fesinc.backends.registry import register
 from fesinc.errors import BackendFailedError
 from fesinc.model.linear import LinearSystem, Violation, evaluate
 
-__all__ = ["ExactBackend", "Simplex", "check", "irreducible_conflict"]
+__all__ = ["ExactBackend", "Simplex", "check", "irreducible_conflict", "is_feasible"]
 
 ZERO = Fraction(0)
 
@@ -237,7 +237,7 @@ def _solve(system: LinearSystem) -> Simplex:
     return s
 
 
-def _is_feasible(system: LinearSystem) -> bool:
+def is_feasible(system: LinearSystem) -> bool:
     try:
         _solve(system)
     except _Conflict:
@@ -252,12 +252,12 @@ def irreducible_conflict(system: LinearSystem, candidates: Iterable[str]) -> tup
     the rest stays infeasible, so every origin kept is necessary.
     """
     keep = list(dict.fromkeys(candidates))
-    if _is_feasible(system.only(keep)):
+    if is_feasible(system.only(keep)):
         raise BackendFailedError("exact: the conflict explanation is not infeasible "
                                  f"({', '.join(keep)})")
     for origin in list(keep):
         trial = [o for o in keep if o != origin]
-        if not _is_feasible(system.only(trial)):
+        if not is_feasible(system.only(trial)):
             keep = trial
     return tuple(keep)
 

@@ -44,7 +44,7 @@ from fesinc.backends.base import (
 from fesinc.backends.registry import register
 from fesinc.errors import BackendFailedError
 from fesinc.model.linear import LinearSystem, Shape
-from fesinc.model.numbers import simplest_between
+from fesinc.model.numbers import simplest_between, simplest_near
 
 if TYPE_CHECKING:
     import numpy as np
@@ -496,8 +496,7 @@ def _linear_phase(rows: _Rows, lo: FloatArray, hi: FloatArray, max_rounds: int,
 def _snap(x: float) -> Fraction | None:
     if math.isinf(x):
         return None
-    fx = Fraction(x)
-    return simplest_between(fx - TOLERANCE, fx + TOLERANCE)
+    return simplest_near(x, TOLERANCE)
 
 
 def propagate(system: LinearSystem, fixed: Mapping[str, Fraction] = NO_FIXED, *,
