@@ -1,0 +1,428 @@
+"""The ``cpsat`` backend: OR-Tools CP-SAT on scaled integers — lattice domains, explanations.
+
+Needs
+    ``ortools`` (CP-SAT); ``highspy`` too, optionally: with it a float LP gives the
+    solver a hint and the exact projections give every variable tight integer
+    bounds before the search (much faster, same answers).
+Domain kind
+    ``lattice``. Every variable lives on a grid ``x = step * X`` with ``X`` an
+    integer: times in ticks (default 1 ms; ``frames=True`` uses the animation's
+    frame, ``1/fps``; ``time_step=`` sets any tick), values in steps of their
+    parameter's ``resolution`` (``Parameter.resolution``; default
+    ``value_step=0.001``). A variable fixed to a value off its grid (a freeze, a
+    strategy's choice) gets the finest grid containing that value, so fixing
+    never empties a lattice by itself. ``Domains.grid`` gives every step.
+    Every row is scaled to integer coefficients exactly — multiplied by the
+    least common multiple of its denominators, then divided by the gcd — so no
+    float rounding enters the model.
+How a lattice domain relates to the exact one
+    The lattice domain of ``x`` is ``[min x, max x]`` over the *grid* solutions,
+    and every grid solution is a solution, so each lattice end lies inside the
+    exact interval (never outside). It lies within one grid step of the exact end
+    whenever a grid solution sits next to the exact extreme point: always on
+    bound/difference rows with constants on the grid, and typically with ratio
+    and general rows (DESIGN.md measured up to about two steps on generated
+    scenes). A solution set too thin to hold any grid point is *infeasible on the
+    lattice*: the backend then reports a lattice conflict.
+Conflicts
+    One assumption literal per origin enforces that origin's rows; CP-SAT's
+    ``sufficient_assumptions_for_infeasibility`` gives a core, which a deletion
+    filter reduces to an irreducible set (over the lattice).
+Limits
+    ``max_variables`` = 800 (400 control points: all domains take about 7 s there
+    on 2 cores, against minutes for two solves per variable). Each CP-SAT solve stops after
+    ``max_time`` seconds (default 30) with :class:`BackendFailedError`.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Any, ClassVar
+
+from fesinc.backends.base import (
+    NO_FIXED,
+    Availability,
+    Capabilities,
+    DomainKind,
+    Domains,
+    Result,
+    Status,
+    certify,
+    requires,
+)
+from fesinc.backends.registry import register
+from fesinc.errors import BackendFailedError
+from fesinc.model.linear import LinearSystem
+from fesinc.model.numbers import to_fraction
+
+DEFAULT_TICK = Fraction(1, 1000)
+DEFAULT_VALUE_STEP = Fraction(1, 1000)
+MAX_VARIABLES = 800
+BIG = 10**12  # integer units standing for an infinite end
+
+
+def frac_gcd(a: Fraction, b: Fraction) -> Fraction:
+    """The largest ``g > 0`` with both ``a`` and ``b`` integer multiples of it (``a > 0``)."""
+    if b == 0:
+        return a
+    num = math.gcd(a.numerator * b.denominator, b.numerator * a.denominator)
+    return Fraction(num, a.denominator * b.denominator)
+
+
+def grid_steps(system: LinearSystem, fixed: Mapping[str, Fraction], time_step: Fraction,
+               value_step: Fraction) -> list[Fraction]:
+    """Each variable's grid step: declared resolution, tick or value step, refined by fixings."""
+    declared = dict(system.resolution)
+    steps = [declared.get(name, time_step if name.endswith(".t") else value_step)
+             for name in system.variables]
+    for row in system.rows:
+        if len(row.terms) == 1 and row.lo is not None and row.lo == row.hi:
+            i, c = row.terms[0]
+            steps[i] = frac_gcd(steps[i], row.lo / c)
+    index = system.index
+    for name, v in fixed.items():
+        steps[index[name]] = frac_gcd(steps[index[name]], v)
+    return steps
+
+
+@dataclass(frozen=True, slots=True)
+class IntRow:
+    """``lo <= sum(a * X[i]) <= hi`` over grid integers (``None``: infinite end)."""
+
+    cols: tuple[int, ...]
+    coefs: tuple[int, ...]
+    lo: int | None
+    hi: int | None
+    origin: str
+
+
+def scale_row(terms: Sequence[tuple[int, Fraction]], lo: Fraction | None, hi: Fraction | None,
+              steps: Sequence[Fraction], origin: str) -> IntRow:
+    """The row over ``X = x / step`` with integer coefficients, exactly (lcm, then gcd)."""
+    coefs = [c * steps[i] for i, c in terms]
+    dens = [c.denominator for c in coefs] + [e.denominator for e in (lo, hi) if e is not None]
+    mult = math.lcm(*dens)
+    ints = [int(c * mult) for c in coefs]
+    g = math.gcd(*ints) if ints else 1
+    ints = [a // g for a in ints]
+    ilo = None if lo is None else -((-int(lo * mult)) // g)  # ceil
+    ihi = None if hi is None else int(hi * mult) // g  # floor
+    return IntRow(tuple(i for i, _ in terms), tuple(ints), ilo, ihi, origin)
+
+
+def _ceil_div(x: Fraction, step: Fraction) -> int:
+    return math.ceil(x / step)
+
+
+def _floor_div(x: Fraction, step: Fraction) -> int:
+    return math.floor(x / step)
+
+
+@register("cpsat", default_rank=30)
+class CpSatBackend:
+    """Lattice domains and irreducible lattice conflicts with CP-SAT.
+
+    Parameters
+    ----------
+    time_step, value_step:
+        Grid of time and value variables (``"0.001"``, ``0.04``, a ``Fraction``);
+        a parameter's own ``resolution`` wins over ``value_step``.
+    frames:
+        Use the animation's frame (``1/fps``) as the time tick.
+    workers:
+        CP-SAT search workers (1: deterministic).
+    max_time:
+        Seconds allowed per CP-SAT solve.
+    """
+
+    name: ClassVar[str] = "cpsat"
+    capabilities: ClassVar[Capabilities] = Capabilities(
+        domain_kind=DomainKind.LATTICE, fallback_kind=DomainKind.LATTICE, explains=True,
+        irreducible=True, max_variables=MAX_VARIABLES)
+
+    def __init__(self, *, time_step: object = DEFAULT_TICK, value_step: object = DEFAULT_VALUE_STEP,
+                 frames: bool = False, workers: int = 1, max_time: float = 30.0) -> None:
+        self.time_step = to_fraction(time_step, "backends.cpsat.time_step")
+        self.value_step = to_fraction(value_step, "backends.cpsat.value_step")
+        if self.time_step <= 0 or self.value_step <= 0:
+            raise BackendFailedError("cpsat: time_step and value_step must be positive")
+        self.frames = frames
+        self.workers = workers
+        self.max_time = max_time
+
+    @staticmethod
+    def available() -> Availability:
+        return requires("ortools")
+
+    def steps(self, system: LinearSystem, fixed: Mapping[str, Fraction] = NO_FIXED,
+              ) -> list[Fraction]:
+        """The grid step of every variable of ``system`` (what ``Domains.grid`` reports)."""
+        tick = system.frame if self.frames and system.frame is not None else self.time_step
+        return grid_steps(system, fixed, tick, self.value_step)
+
+    # --- feasibility -------------------------------------------------------------------------
+
+    def feasible(self, system: LinearSystem, fixed: Mapping[str, Fraction] = NO_FIXED) -> Result:
+        """A grid solution (exact), or an irreducible lattice conflict."""
+        lat = _Lattice(self, system, fixed)
+        x = lat.solve_plain()
+        if x is None:
+            return Result(Status.INFEASIBLE, self.name, conflict=lat.conflict())
+        return Result(Status.FEASIBLE, self.name, witness=lat.witness(x))
+
+    # --- domains -----------------------------------------------------------------------------
+
+    def domains(self, system: LinearSystem, fixed: Mapping[str, Fraction] = NO_FIXED) -> Domains:
+        """``[min, max]`` of every variable over the grid solutions."""
+        lat = _Lattice(self, system, fixed)
+        grid = dict(zip(system.variables, lat.steps, strict=True))
+        got = lat.projections()
+        if got is None:
+            return Domains(Status.INFEASIBLE, self.name, DomainKind.LATTICE, grid=grid,
+                           conflict=lat.conflict())
+        lo, hi = got
+        bounds: dict[str, tuple[Fraction | None, Fraction | None]] = {}
+        for name, a, b, s in zip(system.variables, lo, hi, lat.steps, strict=True):
+            bounds[name] = (None if a is None else a * s, None if b is None else b * s)
+        return Domains(Status.FEASIBLE, self.name, DomainKind.LATTICE, bounds, grid=grid)
+
+
+class _Lattice:
+    """One system with fixings on the grid: scaled rows, integer boxes and CP-SAT solves."""
+
+    def __init__(self, backend: CpSatBackend, system: LinearSystem,
+                 fixed: Mapping[str, Fraction]) -> None:
+        self.backend = backend
+        self.system = system
+        self.fixed = fixed
+        self.full = system.with_fixed(fixed) if fixed else system
+        self.steps = backend.steps(system, fixed)
+        self.n = len(system.variables)
+        self.rows = [scale_row(r.terms, r.lo, r.hi, self.steps, r.origin) for r in self.full.rows]
+        lo: list[int] = [-BIG] * self.n
+        hi: list[int] = [BIG] * self.n
+        for row in self.rows:
+            if len(row.cols) == 1:
+                (i,), (a,) = row.cols, row.coefs
+                rlo, rhi = (row.lo, row.hi) if a > 0 else (
+                    None if row.hi is None else -row.hi, None if row.lo is None else -row.lo)
+                a = abs(a)
+                if rlo is not None:
+                    lo[i] = max(lo[i], -((-rlo) // a))
+                if rhi is not None:
+                    hi[i] = min(hi[i], rhi // a)
+        self.lo, self.hi = lo, hi
+        self.hint: list[int] | None = None
+
+    # --- models ----------------------------------------------------------------------------
+
+    def _model(self, box: tuple[list[int], list[int]] | None = None) -> tuple[Any, list[Any]]:
+        from ortools.sat.python import cp_model
+
+        lo, hi = box if box is not None else (self.lo, self.hi)
+        m = cp_model.CpModel()
+        xs = [m.new_int_var(lo[i], hi[i], f"x{i}") for i in range(self.n)]
+        for row in self.rows:
+            if len(row.cols) < 2:
+                continue
+            expr = cp_model.LinearExpr.weighted_sum([xs[i] for i in row.cols], list(row.coefs))
+            m.add_linear_constraint(expr, -(2**62) if row.lo is None else row.lo,
+                                    2**62 if row.hi is None else row.hi)
+        if self.hint is not None:
+            for x, v in zip(xs, self.hint, strict=True):
+                m.add_hint(x, v)
+        return m, xs
+
+    def _solver(self) -> Any:
+        from ortools.sat.python import cp_model
+
+        solver = cp_model.CpSolver()
+        solver.parameters.num_workers = self.backend.workers
+        solver.parameters.max_time_in_seconds = self.backend.max_time
+        return solver
+
+    def _run(self, m: Any, solver: Any) -> str:
+        from ortools.sat.python import cp_model
+
+        status = solver.solve(m)
+        if status == cp_model.OPTIMAL or status == cp_model.FEASIBLE:
+            return "optimal" if status == cp_model.OPTIMAL else "feasible"
+        if status == cp_model.INFEASIBLE:
+            return "infeasible"
+        raise BackendFailedError(f"backend 'cpsat': CP-SAT stopped with {solver.status_name()} "
+                                 f"(max_time={self.backend.max_time} s); try the 'lp' backend")
+
+    def _lp_hint(self) -> None:
+        """Round a float LP solution onto the grid as the search hint (HiGHS, if installed)."""
+        if not requires("highspy").ok:
+            return
+        from fesinc.backends import _highs
+
+        x = _highs.feasible_point(self.system, self.fixed)
+        if x is not None:
+            self.hint = [min(max(round(float(v) / float(s)), lo), hi)
+                         for v, s, lo, hi in zip(x.tolist(), self.steps, self.lo, self.hi,
+                                                 strict=True)]
+
+    def solve_plain(self) -> list[int] | None:
+        """One grid solution, or ``None`` when the lattice holds none."""
+        if any(a > b for a, b in zip(self.lo, self.hi, strict=True)):
+            return None
+        self._lp_hint()
+        m, xs = self._model()
+        solver = self._solver()
+        if self._run(m, solver) == "infeasible":
+            return None
+        return [int(solver.value(x)) for x in xs]
+
+    def witness(self, x: Sequence[int]) -> dict[str, Fraction]:
+        point = {name: v * s for name, v, s in zip(self.system.variables, x, self.steps,
+                                                   strict=True)}
+        return certify(self.full, point, backend="cpsat", tolerance=Fraction(0))
+
+    # --- projections -----------------------------------------------------------------------
+
+    def _outer_box(self) -> tuple[list[int], list[int]] | None:
+        """Integer bounds from the exact projections (HiGHS), rounded inwards to the grid."""
+        lo, hi = list(self.lo), list(self.hi)
+        if not requires("highspy").ok:
+            return lo, hi
+        from fesinc.backends.lp import TOLERANCE, LpBackend
+
+        dom = LpBackend().domains(self.system, self.fixed)
+        if not dom.feasible:
+            return None
+        for i, name in enumerate(self.system.variables):
+            a, b = dom.bounds[name]
+            s = self.steps[i]
+            if a is not None:
+                lo[i] = max(lo[i], _ceil_div(a - TOLERANCE, s))
+            if b is not None:
+                hi[i] = min(hi[i], _floor_div(b + TOLERANCE, s))
+        return lo, hi
+
+    def projections(self) -> tuple[list[int | None], list[int | None]] | None:
+        """Grid-unit min and max of every variable over the grid solutions (None: infeasible)."""
+        box = self._outer_box()
+        if box is None or any(a > b for a, b in zip(*box, strict=True)):
+            return None
+        olo, ohi = box
+        self._lp_hint()
+        m, xs = self._model(box)
+        solver = self._solver()
+        if self._run(m, solver) == "infeasible":
+            return None
+        n = self.n
+        best_lo = [int(solver.value(x)) for x in xs]
+        best_hi = list(best_lo)
+        last = list(best_lo)  # the hint of the next solve
+        open_lo = {i for i in range(n) if best_lo[i] > olo[i]}
+        open_hi = {i for i in range(n) if best_hi[i] < ohi[i]}
+        comp = self._components()
+
+        def absorb(vals: list[int]) -> None:
+            for i, v in enumerate(vals):
+                if v < best_lo[i]:
+                    best_lo[i] = v
+                if v > best_hi[i]:
+                    best_hi[i] = v
+            open_lo.difference_update([i for i in open_lo if best_lo[i] <= olo[i]])
+            open_hi.difference_update([i for i in open_hi if best_hi[i] >= ohi[i]])
+
+        from ortools.sat.python import cp_model
+
+        def optimise(terms: list[tuple[int, int]]) -> list[int]:
+            m.minimize(cp_model.LinearExpr.weighted_sum([xs[i] for i, _ in terms],
+                                                        [c for _, c in terms]))
+            m.clear_hints()
+            for x, v in zip(xs, last, strict=True):
+                m.add_hint(x, v)
+            if self._run(m, solver) != "optimal":
+                raise BackendFailedError("backend 'cpsat': an optimisation did not finish "
+                                         f"within max_time={self.backend.max_time} s")
+            last[:] = [int(solver.value(x)) for x in xs]
+            return list(last)
+
+        for opened, sign in ((open_lo, 1), (open_hi, -1)):  # witnesses with summed objectives
+            if opened:
+                absorb(optimise([(i, sign) for i in sorted(opened)]))
+        lo_res: list[int | None] = list(olo)
+        hi_res: list[int | None] = list(ohi)
+        while open_lo or open_hi:  # one bound per component per solve (separable objective)
+            taken: set[int] = set()
+            terms: list[tuple[int, int]] = []
+            picks: list[tuple[int, int]] = []
+            for opened, sign in ((open_lo, 1), (open_hi, -1)):
+                for i in sorted(opened):
+                    if comp[i] not in taken:
+                        taken.add(comp[i])
+                        terms.append((i, sign))
+                        picks.append((i, sign))
+            vals = optimise(terms)
+            for i, sign in picks:
+                (lo_res if sign > 0 else hi_res)[i] = vals[i]
+                (open_lo if sign > 0 else open_hi).discard(i)
+            absorb(vals)
+        # the stand-in for an infinite end
+        return ([None if v is None or v <= -BIG else v for v in lo_res],
+                [None if v is None or v >= BIG else v for v in hi_res])
+
+    def _components(self) -> list[int]:
+        """A component label per variable (multi-term rows link, fixed variables cut)."""
+        parent = list(range(self.n))
+
+        def find(i: int) -> int:
+            while parent[i] != i:
+                parent[i] = parent[parent[i]]
+                i = parent[i]
+            return i
+
+        for row in self.rows:
+            live = [i for i in row.cols if self.lo[i] != self.hi[i]]
+            for a, b in itertools.pairwise(live):
+                ra, rb = find(a), find(b)
+                if ra != rb:
+                    parent[ra] = rb
+        return [find(i) for i in range(self.n)]
+
+    # --- conflicts ---------------------------------------------------------------------------
+
+    def conflict(self) -> tuple[str, ...]:
+        """An irreducible set of origins infeasible on the lattice (assumption core + filter)."""
+        from ortools.sat.python import cp_model
+
+        origins = list(dict.fromkeys(r.origin for r in self.rows))
+        m = cp_model.CpModel()
+        xs = [m.new_int_var(-BIG, BIG, f"x{i}") for i in range(self.n)]
+        lit = {o: m.new_bool_var(o) for o in origins}
+        for row in self.rows:
+            expr = cp_model.LinearExpr.weighted_sum([xs[i] for i in row.cols], list(row.coefs))
+            m.add_linear_constraint(expr, -(2**62) if row.lo is None else row.lo,
+                                    2**62 if row.hi is None else row.hi,
+                                    ).only_enforce_if(lit[row.origin])
+        solver = self._solver()
+
+        def infeasible(subset: list[str]) -> list[str] | None:
+            m.clear_assumptions()
+            m.add_assumptions([lit[o] for o in subset])
+            if self._run(m, solver) != "infeasible":
+                return None
+            core = set(solver.sufficient_assumptions_for_infeasibility())
+            return [o for o in subset if lit[o].index in core]
+
+        core = infeasible(origins)
+        if core is None:
+            raise BackendFailedError("backend 'cpsat': the lattice was infeasible, then feasible")
+        keep = list(core)
+        for origin in list(core):
+            if origin not in keep:
+                continue
+            trial = [o for o in keep if o != origin]
+            smaller = infeasible(trial)
+            if smaller is not None:
+                keep = [o for o in trial if o in set(smaller)] or trial
+        return tuple(keep)
