@@ -9,6 +9,7 @@ the JSON path (and the constraint id where there is one).
 from __future__ import annotations
 
 import json
+import math
 import os
 from collections.abc import Callable, Mapping
 from fractions import Fraction
@@ -391,7 +392,8 @@ def load(path: str | os.PathLike[str]) -> Model:
 
 
 def constraint_from_json(obj: Any, model: Model, source: str = "<constraint>") -> Constraint:
-    """One constraint from its JSON object (as written in a file), for ``model``.
+    """One constraint from its JSON object (as written in a file, or built in Python:
+    floats are read the way they print), for ``model``.
 
     ``p`` / ``q`` of a ``relative_value`` default to the neutral values of the CPs'
     parameters; a missing ``id`` is generated, unique in ``model``. Errors are
@@ -403,11 +405,22 @@ def constraint_from_json(obj: Any, model: Model, source: str = "<constraint>") -
         cp = model.cp.get(cp_id)
         return model.parameter.get(cp.parameter) if cp is not None else None
 
-    fields, cls = _parse_constraint(r, obj, "$", param_of)
+    fields, cls = _parse_constraint(r, _exact_floats(obj), "$", param_of)
     if "id" not in fields:
         fields["id"] = _generated_id(cls, fields, set(model.constraint) | set(model.cp))
     made: Constraint = _build(r, "$", cls, **fields)
     return made
+
+
+def _exact_floats(node: Any) -> Any:
+    """Python floats (an API caller's ``0.1``) read the way they print, as the model does."""
+    if isinstance(node, float) and math.isfinite(node):
+        return to_fraction(node)
+    if isinstance(node, dict):
+        return {k: _exact_floats(v) for k, v in node.items()}
+    if isinstance(node, list | tuple):
+        return [_exact_floats(v) for v in node]
+    return node
 
 
 def generated_constraint_id(c: Constraint, taken: set[str]) -> str:

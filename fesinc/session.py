@@ -1,0 +1,397 @@
+"""The editing session: the paper's state ``<S, C, A, D>`` and the operations on it.
+
+A :class:`Session` holds a model (strategy ``S``, constraints ``C`` with the
+freezes, animation ``A``), a backend and the domains ``D`` of every variable.
+Every operation is a transaction: it builds the new model, asks the backend
+whether the constraints are still consistent, computes the new domains, re-solves
+the animation by the strategy (with ``closest``, an animation that still
+satisfies everything is kept as it is) and only then commits the new state and
+pushes the old one on the undo stack. A refused operation raises
+:class:`~fesinc.errors.InconsistentError` whose ``conflict`` names a conflicting
+set of row origins (irreducible when the backend's conflicts are, or after a
+deletion filter), and leaves model, domains, backend and history exactly as they
+were. A move never changes the system (the domains keep the CP order), so it
+reuses the domains: a drag costs a clamp and a re-solve.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from collections.abc import Iterable
+from dataclasses import dataclass, replace
+from fractions import Fraction
+from pathlib import Path
+
+from fesinc.api import backend_for
+from fesinc.backends.base import Backend, Domains, Status
+from fesinc.blocks import find_block, remove_cps, remove_instance
+from fesinc.blocks import insert_block as insert_block_into
+from fesinc.errors import FesincError, InconsistentError, ModelError
+from fesinc.io.jsonformat import generated_constraint_id, load, save
+from fesinc.model.animation import BlockInstance, ControlPoint, Model, Strategy, check_id
+from fesinc.model.constraints import Constraint, split_variable
+from fesinc.model.linear import LinearSystem
+from fesinc.model.numbers import NumberLike, to_fraction
+from fesinc.strategies import get_order, get_value, resolve
+
+FILTER_LIMIT = 64
+"""Conflicts up to this size from a backend without irreducible conflicts are reduced
+by a deletion filter (one feasibility check per origin)."""
+
+
+class InstanceWarning(UserWarning):
+    """Deleting one control point of a block instance (the instance loses the point)."""
+
+
+@dataclass(frozen=True)
+class MoveResult:
+    """What a move did: the values asked for, the values used after clamping each into
+    its domain, and the other variables the re-solve moved."""
+
+    requested: dict[str, Fraction]
+    applied: dict[str, Fraction]
+    changed: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class _State:
+    model: Model
+    backend: Backend
+    domains: Domains
+
+
+def _origins_conflict(system: LinearSystem, backend: Backend,
+                      candidates: tuple[str, ...]) -> tuple[str, ...]:
+    """Shrink an infeasible set of origins until dropping any one makes it feasible
+    (by ``backend``'s judgement)."""
+    current = list(candidates)
+    for origin in list(current):
+        trial = [o for o in current if o != origin]
+        if trial and backend.feasible(system.only(trial)).status is Status.INFEASIBLE:
+            current = trial
+    return tuple(current)
+
+
+class Session:
+    """An editing session on one model; see the module docstring for the guarantees.
+
+    ``backend`` is a name, an instance or ``None`` (the configured default). A model
+    whose constraints are inconsistent is refused (:class:`InconsistentError`); one
+    whose animation breaks its (consistent) constraints is re-solved at once.
+    ``dirty`` is true when the state differs from the one last loaded or saved.
+    """
+
+    def __init__(self, model: Model, backend: str | Backend | None = None,
+                 path: str | os.PathLike[str] | None = None) -> None:
+        b = backend_for(backend, model)
+        self._path = Path(path) if path is not None else None
+        self._undo: list[tuple[str, _State]] = []
+        self._redo: list[tuple[str, _State]] = []
+        d = self._consistent(model, b, "opening the model", ())
+        solved = resolve(model, model.strategy, b, domains=d).model
+        self._state = _State(solved, b, d)
+        self._saved: _State | None = self._state if solved is model else None
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str], backend: str | Backend | None = None) -> Session:
+        """A session on the model file ``path`` (saved back there by default)."""
+        return cls(load(path), backend, path)
+
+    # --- reading the state -------------------------------------------------------------------
+
+    @property
+    def model(self) -> Model:
+        return self._state.model
+
+    @property
+    def domains(self) -> Domains:
+        """The domains of every variable under the current constraints and freezes."""
+        return self._state.domains
+
+    @property
+    def backend(self) -> Backend:
+        return self._state.backend
+
+    @property
+    def strategy(self) -> Strategy:
+        return self._state.model.strategy
+
+    @property
+    def path(self) -> Path | None:
+        return self._path
+
+    @property
+    def dirty(self) -> bool:
+        return self._state is not self._saved
+
+    @property
+    def can_undo(self) -> bool:
+        return bool(self._undo)
+
+    @property
+    def can_redo(self) -> bool:
+        return bool(self._redo)
+
+    @property
+    def history(self) -> tuple[str, ...]:
+        """Labels of the operations that ``undo`` would revert, oldest first."""
+        return tuple(label for label, _ in self._undo)
+
+    @property
+    def future(self) -> tuple[str, ...]:
+        """Labels of the operations that ``redo`` would replay, next first."""
+        return tuple(label for label, _ in reversed(self._redo))
+
+    @property
+    def instances(self) -> tuple[BlockInstance, ...]:
+        return self._state.model.instances
+
+    def instance_of(self, cp_id: str) -> BlockInstance | None:
+        """The block instance ``cp_id`` belongs to (ask before deleting one of its CPs)."""
+        return self._state.model.instance_of(cp_id)
+
+    # --- the transaction ---------------------------------------------------------------------
+
+    def _consistent(self, model: Model, backend: Backend, what: str,
+                    introduced: Iterable[str]) -> Domains:
+        """The domains of ``model``, or :class:`InconsistentError` with a conflict."""
+        system = model.system
+        d = backend.domains(system)
+        if d.status is Status.INFEASIBLE:
+            raise InconsistentError(f"{what} would make the constraints inconsistent",
+                                    conflict=self._conflict(system, backend, d, introduced))
+        return d
+
+    @staticmethod
+    def _conflict(system: LinearSystem, backend: Backend, d: Domains,
+                  introduced: Iterable[str]) -> tuple[str, ...]:
+        found = d.conflict or backend.feasible(system).conflict
+        if found and not backend.capabilities.irreducible and len(found) <= FILTER_LIMIT:
+            found = _origins_conflict(system, backend, tuple(found))
+        return tuple(found) or tuple(introduced)
+
+    def _apply(self, label: str, model: Model, *, introduced: Iterable[str] = (),
+               backend: Backend | None = None) -> Model:
+        """Check, compute domains, re-solve and commit ``model``; returns the committed
+        model. Nothing changes when any step raises."""
+        b = backend or self._state.backend
+        d = self._consistent(model, b, label, introduced)
+        solved = resolve(model, model.strategy, b, domains=d).model
+        self._commit(label, _State(solved, b, d))
+        return solved
+
+    def _commit(self, label: str, state: _State) -> None:
+        self._undo.append((label, self._state))
+        self._redo.clear()
+        self._state = state
+
+    # --- operations ----------------------------------------------------------------------------
+
+    def move(self, cp_id: str, t: NumberLike | None = None,
+             v: NumberLike | None = None) -> MoveResult:
+        """Move a CP: each given coordinate is clamped into its current domain, then the
+        rest of the animation is re-solved by the strategy with it fixed."""
+        model = self._state.model
+        cp = model.cp.get(cp_id)
+        if cp is None:
+            raise ModelError(f"no control point '{cp_id}'", where="move")
+        requested: dict[str, Fraction] = {}
+        if t is not None:
+            requested[f"{cp_id}.t"] = to_fraction(t, "t")
+        if v is not None:
+            requested[f"{cp_id}.v"] = to_fraction(v, "v")
+        if not requested:
+            raise ModelError("give a time t, a value v or both", where="move")
+        applied = {name: self._clamp(name, x) for name, x in requested.items()}
+        current = model.assignment()
+        if all(current[name] == x for name, x in applied.items()):
+            return MoveResult(requested, applied, ())
+        st = self._state
+        sol = resolve(model, model.strategy, st.backend, fixed=applied, domains=st.domains,
+                      suspects=applied)
+        self._commit(f"move {cp_id}", _State(sol.model, st.backend, st.domains))
+        return MoveResult(requested, applied, tuple(n for n in sol.changed if n not in applied))
+
+    def _clamp(self, name: str, x: Fraction) -> Fraction:
+        lo, hi = self._state.domains.bounds[name]
+        if lo is not None and x < lo:
+            return lo
+        if hi is not None and x > hi:
+            return hi
+        return x
+
+    def add_cp(self, parameter: str, t: NumberLike, v: NumberLike, id: str | None = None) -> str:
+        """Add a control point; returns its id (``<parameter>_<k>`` unless given)."""
+        model = self._state.model
+        if parameter not in model.parameter:
+            raise ModelError(f"unknown parameter '{parameter}' (parameters: "
+                             f"{', '.join(model.parameter)})", where="add_cp")
+        taken = set(model.cp) | set(model.constraint)
+        if id is None:
+            k = 1
+            while f"{parameter}_{k}" in taken:
+                k += 1
+            id = f"{parameter}_{k}"
+        elif id in taken:
+            raise ModelError(f"id '{id}' is taken", where="add_cp")
+        check_id(id, "control point")
+        cp = ControlPoint(id=id, parameter=parameter, t=to_fraction(t, "t"),
+                          v=to_fraction(v, "v"))
+        self._apply(f"add {id}", replace(model, control_points=(*model.control_points, cp)),
+                    introduced=(f"time:{id}", f"value:{id}"))
+        return id
+
+    def delete_cp(self, cp_id: str, cascade: bool = False) -> None:
+        """Delete a CP. Constraints naming it make this refuse (``ModelError`` listing
+        them) unless ``cascade=True`` deletes them too. Deleting a point of a block
+        instance warns (:class:`InstanceWarning`) and removes it from the instance."""
+        model = self._state.model
+        new = remove_cps(model, [cp_id], cascade=cascade)
+        inst = model.instance_of(cp_id)
+        self._apply(f"delete {cp_id}", new)
+        if inst is not None:
+            warnings.warn(f"deleted control point '{cp_id}' of block instance '{inst.name}'; "
+                          "the instance keeps its other points", InstanceWarning, stacklevel=2)
+
+    def add_constraint(self, c: Constraint) -> str:
+        """Add a constraint (an empty id gets a generated one); returns its id."""
+        model = self._state.model
+        if not c.id:
+            c = replace(c, id=generated_constraint_id(c, set(model.constraint) | set(model.cp)))
+        if c.id in model.constraint:
+            raise ModelError(f"a constraint '{c.id}' exists already", where="add_constraint")
+        self._apply(f"add constraint {c.id}", model.with_constraints((*model.constraints, c)),
+                    introduced=(c.id,))
+        return c.id
+
+    def delete_constraint(self, cid: str) -> None:
+        model = self._state.model
+        if cid not in model.constraint:
+            raise ModelError(f"no constraint '{cid}'", where="delete_constraint")
+        instances = tuple(replace(i, constraints=tuple(x for x in i.constraints if x != cid))
+                          for i in model.instances)
+        new = replace(model, constraints=tuple(c for c in model.constraints if c.id != cid),
+                      instances=instances)
+        self._apply(f"delete constraint {cid}", new)
+
+    def modify_constraint(self, cid: str, c: Constraint) -> None:
+        """Replace constraint ``cid`` by ``c`` (which keeps the id ``cid``)."""
+        model = self._state.model
+        if cid not in model.constraint:
+            raise ModelError(f"no constraint '{cid}'", where="modify_constraint")
+        if c.id not in ("", cid):
+            raise ModelError(f"the new constraint's id '{c.id}' differs from '{cid}'",
+                             where="modify_constraint")
+        c = replace(c, id=cid)
+        new = model.with_constraints(c if x.id == cid else x for x in model.constraints)
+        self._apply(f"modify constraint {cid}", new, introduced=(cid,))
+
+    def freeze(self, entry: str, *more: str) -> None:
+        """Freeze CPs (``"ly0"``: both coordinates) or single coordinates (``"ly0.t"``),
+        all in one operation; entries frozen already are left as they are."""
+        model = self._state.model
+        frozen = list(model.frozen)
+        for e in (entry, *more):
+            cp, coord = self._entry(e)
+            if cp in frozen or e in frozen:
+                continue
+            if coord is None:
+                frozen = [x for x in frozen if x not in (f"{cp}.t", f"{cp}.v")]
+            frozen.append(e)
+        if frozen == list(model.frozen):
+            return
+        label = f"freeze {entry}" + (f" and {len(more)} more" if more else "")
+        self._apply(label, replace(model, frozen=tuple(frozen)))
+
+    def unfreeze(self, entry: str, *more: str) -> None:
+        """Unfreeze CPs (both coordinates) or single coordinates, in one operation."""
+        model = self._state.model
+        frozen = list(model.frozen)
+        for e in (entry, *more):
+            cp, coord = self._entry(e)
+            if coord is None:
+                new = [x for x in frozen if x not in (cp, f"{cp}.t", f"{cp}.v")]
+            elif e in frozen:
+                new = [x for x in frozen if x != e]
+            elif cp in frozen:
+                other = f"{cp}.{'v' if coord == 't' else 't'}"
+                new = [other if x == cp else x for x in frozen]
+            else:
+                new = frozen
+            if new == frozen:
+                raise ModelError(f"'{e}' is not frozen", where="unfreeze")
+            frozen = new
+        label = f"unfreeze {entry}" + (f" and {len(more)} more" if more else "")
+        self._apply(label, replace(model, frozen=tuple(frozen)))
+
+    def _entry(self, entry: str) -> tuple[str, str | None]:
+        cp, coord = split_variable(entry) if "." in entry else (entry, None)
+        if cp not in self._state.model.cp:
+            raise ModelError(f"no control point '{cp}'", where=entry)
+        return cp, coord
+
+    def insert_block(self, block: Model | str | os.PathLike[str], at: NumberLike,
+                     prefix: str | None = None) -> BlockInstance:
+        """Insert a block (a model, the name of an embedded or library block, or a
+        file) at time ``at``; refused when the result is inconsistent."""
+        model = self._state.model
+        b = find_block(model, block)
+        new = insert_block_into(model, b, at, prefix)
+        inst = new.instances[-1]
+        self._apply(f"insert {b.name} as {inst.name}", new, introduced=inst.constraints)
+        return inst
+
+    def delete_instance(self, name: str, cascade: bool = False) -> None:
+        """Delete a block instance: its CPs, its constraints (and, with ``cascade``, other
+        constraints that name its CPs; without, those make this refuse)."""
+        self._apply(f"delete instance {name}",
+                    remove_instance(self._state.model, name, cascade=cascade))
+
+    def set_strategy(self, strategy: Strategy) -> None:
+        """Use ``strategy`` for the following re-solves (the animation is kept)."""
+        get_value(strategy.value)
+        if isinstance(strategy.order, str):
+            get_order(strategy.order)
+        st = self._state
+        if strategy == st.model.strategy:
+            return
+        new = replace(st.model, strategy=strategy)
+        self._commit("set strategy", _State(new, st.backend, st.domains))
+
+    def set_backend(self, name: str | Backend) -> None:
+        """Use another backend; its domains replace the current ones."""
+        st = self._state
+        b = backend_for(name, st.model)
+        d = self._consistent(st.model, b, f"switching to backend '{b.name}'", ())
+        self._commit(f"backend {b.name}", _State(st.model, b, d))
+
+    # --- history and files ---------------------------------------------------------------------
+
+    def undo(self) -> bool:
+        """Revert the last operation; False when there is none."""
+        if not self._undo:
+            return False
+        label, state = self._undo.pop()
+        self._redo.append((label, self._state))
+        self._state = state
+        return True
+
+    def redo(self) -> bool:
+        """Replay the last undone operation; False when there is none."""
+        if not self._redo:
+            return False
+        label, state = self._redo.pop()
+        self._undo.append((label, self._state))
+        self._state = state
+        return True
+
+    def save(self, path: str | os.PathLike[str] | None = None) -> Path:
+        """Write the model atomically to ``path`` (default: the session's path)."""
+        target = Path(path) if path is not None else self._path
+        if target is None:
+            raise FesincError("this session has no file yet: give save() a path")
+        save(self._state.model, target)
+        self._path = target
+        self._saved = self._state
+        return target
