@@ -39,10 +39,10 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any, ClassVar
 
+from fesinc.backends._grid import BIG, grid_steps, int_box, scale_row
 from fesinc.backends.base import (
     NO_FIXED,
     Availability,
@@ -62,56 +62,6 @@ from fesinc.model.numbers import to_fraction
 DEFAULT_TICK = Fraction(1, 1000)
 DEFAULT_VALUE_STEP = Fraction(1, 1000)
 MAX_VARIABLES = 800
-BIG = 10**12  # integer units standing for an infinite end
-
-
-def frac_gcd(a: Fraction, b: Fraction) -> Fraction:
-    """The largest ``g > 0`` with both ``a`` and ``b`` integer multiples of it (``a > 0``)."""
-    if b == 0:
-        return a
-    num = math.gcd(a.numerator * b.denominator, b.numerator * a.denominator)
-    return Fraction(num, a.denominator * b.denominator)
-
-
-def grid_steps(system: LinearSystem, fixed: Mapping[str, Fraction], time_step: Fraction,
-               value_step: Fraction) -> list[Fraction]:
-    """Each variable's grid step: declared resolution, tick or value step, refined by fixings."""
-    declared = dict(system.resolution)
-    steps = [declared.get(name, time_step if name.endswith(".t") else value_step)
-             for name in system.variables]
-    for row in system.rows:
-        if len(row.terms) == 1 and row.lo is not None and row.lo == row.hi:
-            i, c = row.terms[0]
-            steps[i] = frac_gcd(steps[i], row.lo / c)
-    index = system.index
-    for name, v in fixed.items():
-        steps[index[name]] = frac_gcd(steps[index[name]], v)
-    return steps
-
-
-@dataclass(frozen=True, slots=True)
-class IntRow:
-    """``lo <= sum(a * X[i]) <= hi`` over grid integers (``None``: infinite end)."""
-
-    cols: tuple[int, ...]
-    coefs: tuple[int, ...]
-    lo: int | None
-    hi: int | None
-    origin: str
-
-
-def scale_row(terms: Sequence[tuple[int, Fraction]], lo: Fraction | None, hi: Fraction | None,
-              steps: Sequence[Fraction], origin: str) -> IntRow:
-    """The row over ``X = x / step`` with integer coefficients, exactly (lcm, then gcd)."""
-    coefs = [c * steps[i] for i, c in terms]
-    dens = [c.denominator for c in coefs] + [e.denominator for e in (lo, hi) if e is not None]
-    mult = math.lcm(*dens)
-    ints = [int(c * mult) for c in coefs]
-    g = math.gcd(*ints) if ints else 1
-    ints = [a // g for a in ints]
-    ilo = None if lo is None else -((-int(lo * mult)) // g)  # ceil
-    ihi = None if hi is None else int(hi * mult) // g  # floor
-    return IntRow(tuple(i for i, _ in terms), tuple(ints), ilo, ihi, origin)
 
 
 def _ceil_div(x: Fraction, step: Fraction) -> int:
@@ -203,19 +153,7 @@ class _Lattice:
         self.steps = backend.steps(system, fixed)
         self.n = len(system.variables)
         self.rows = [scale_row(r.terms, r.lo, r.hi, self.steps, r.origin) for r in self.full.rows]
-        lo: list[int] = [-BIG] * self.n
-        hi: list[int] = [BIG] * self.n
-        for row in self.rows:
-            if len(row.cols) == 1:
-                (i,), (a,) = row.cols, row.coefs
-                rlo, rhi = (row.lo, row.hi) if a > 0 else (
-                    None if row.hi is None else -row.hi, None if row.lo is None else -row.lo)
-                a = abs(a)
-                if rlo is not None:
-                    lo[i] = max(lo[i], -((-rlo) // a))
-                if rhi is not None:
-                    hi[i] = min(hi[i], rhi // a)
-        self.lo, self.hi = lo, hi
+        self.lo, self.hi = int_box(self.rows, self.n)
         self.hint: list[int] | None = None
 
     # --- models ----------------------------------------------------------------------------
