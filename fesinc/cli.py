@@ -13,7 +13,8 @@ Adding commands from another module (``fesinc/interop/cli.py``, ``fesinc/editor/
 
     import typer
 
-    from fesinc.cli_support import BackendOption, JsonOption, load_model, print_json, progress
+    from fesinc.cli_support import (BackendOption, JsonOption, load_model, print_json,
+                                    progress, write_output)
 
     def register(app: typer.Typer) -> None:
         @app.command("export")
@@ -23,7 +24,7 @@ Adding commands from another module (``fesinc/interop/cli.py``, ``fesinc/editor/
             model = load_model(file)          # errors now name FILE
             with progress("exporting", quiet=as_json):
                 ...                           # raise FesincError subclasses on bad input
-            fesinc.io.atomic_write(out, data) # never a half-written file
+            write_output(out, data)           # atomic, creates the folder
 
 :func:`main` imports those modules if they exist and calls ``register(app)``. Commands
 need no error handling of their own: the root group (:class:`fesinc.cli_support.FesincGroup`)
@@ -59,8 +60,10 @@ from fesinc.cli_support import (
     print_json,
     progress,
     set_debug,
+    write_output,
 )
 from fesinc.errors import FormatError, InconsistentError, ModelError
+from fesinc.model.constraints import Linear
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -109,7 +112,7 @@ def _root(
 def _console() -> Console:
     from rich.console import Console
 
-    return Console(highlight=False, soft_wrap=False)
+    return Console(highlight=False, soft_wrap=True)
 
 
 def short(x: Fraction | None, *, infinite: str = "∞") -> str:
@@ -126,6 +129,9 @@ def _time_origin(origin: str, model: Model) -> bool:
     if origin.startswith(("time:", "order:")) or origin.endswith(".t"):
         return True
     c = model.constraint.get(origin)
+    if isinstance(c, Linear):
+        return all(name.endswith(".t") for name, _ in c.terms) and sum(
+            (coef for _, coef in c.terms), Fraction(0)) == 0  # a time difference
     return c is not None and c.TYPE in ("time_range", "duration")
 
 
@@ -342,14 +348,13 @@ def _strategy(model: Model, order: str | None, value: str | None, seed: int | No
 
 def _write_model(model: Model, out: Path | None) -> None:
     from fesinc.io import dumps
-    from fesinc.io.atomic import atomic_write
 
     text = dumps(model)
     if out is None:
         sys.stdout.write(text)
         sys.stdout.flush()
     else:
-        atomic_write(out, text)
+        write_output(out, text)
 
 
 def _ensure_checks(model: Model, what: str) -> None:
@@ -404,25 +409,12 @@ def solve(
 
 # --- insert ------------------------------------------------------------------------------------
 
-def _find_block(block: str) -> Model:
-    from fesinc import blocks
-
-    path = Path(block)
-    if path.exists():
-        return blocks.load_block(path)
-    library = blocks.library()
-    if block in library:
-        return blocks.load_block(library[block])
-    known = ", ".join(sorted(library)) or "none"
-    raise FormatError(f"no such file, and no block of that name in the library "
-                      f"(library: {known})", file=block)
-
-
 @app.command()
 def insert(
     file: FileArgument,
     block: Annotated[str, typer.Argument(
-        help="A block file, or the name of a block in the library.", metavar="BLOCK",
+        help="A block: embedded in FILE, in the library (examples/blocks), or a file.",
+        metavar="BLOCK",
         show_default=False)],
     at: Annotated[str, typer.Option(
         "--at", metavar="SECONDS", show_default=False,
@@ -444,7 +436,7 @@ def insert(
     output_path(out)
     start = parse_number(at, "--at")
     model = load_model(file)
-    the_block = _find_block(block)
+    the_block = blocks.find_block(model, block)
     result = blocks.insert_block(model, the_block, start, prefix=prefix)
     with progress(f"checking the insertion into {file}", quiet=out is None):
         report = run_check(result, backend)
@@ -504,9 +496,7 @@ def plot(
     inconsistent = not d.feasible and not d.bounds
     with progress(f"drawing {target}"):
         data = plotting.render(model, None if inconsistent else d, names, fmt=fmt)
-    from fesinc.io.atomic import atomic_write
-
-    atomic_write(target, data)
+    write_output(target, data)
     note(f"wrote {target}")
     if inconsistent:
         conflict = ", ".join(d.conflict) or "backend cannot say which"

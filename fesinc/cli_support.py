@@ -293,23 +293,26 @@ def note(message: str) -> None:
 
 
 @contextmanager
-def native_stdout_to_stderr() -> Iterator[None]:
-    """Send what native solver libraries print on file descriptor 1 (HiGHS prints a
-    banner when first constructed) to stderr, so stdout carries only the command's
-    output (JSON, a model file) and can be piped."""
+def native_stdout_silenced() -> Iterator[None]:
+    """Discard what native solver libraries print on file descriptor 1 (HiGHS prints a
+    banner when first constructed), so that stdout carries only the command's output
+    (JSON, a model file) and stderr only its one-line messages. Python-level output is
+    not touched: commands print after the work is done."""
     try:
         sys.stdout.flush()
         saved = os.dup(1)
+        sink = os.open(os.devnull, os.O_WRONLY)
     except (OSError, ValueError):  # no real descriptor 1: nothing native can reach it
         yield
         return
     try:
-        os.dup2(2, 1)
+        os.dup2(sink, 1)
         yield
     finally:
         _flush_c_stdio()
         os.dup2(saved, 1)
         os.close(saved)
+        os.close(sink)
 
 
 def _flush_c_stdio() -> None:
@@ -324,11 +327,11 @@ def _flush_c_stdio() -> None:
 @contextmanager
 def progress(description: str, *, quiet: bool = False) -> Iterator[None]:
     """Run long work: a rich spinner on stderr only when stderr is a terminal and not
-    ``quiet`` (``--json``), and native libraries' prints kept off stdout."""
+    ``quiet`` (``--json``), with native libraries' prints discarded."""
     from rich.console import Console
 
     console = Console(stderr=True)
-    with native_stdout_to_stderr():
+    with native_stdout_silenced():
         if quiet or not console.is_terminal:
             yield
             return
@@ -337,13 +340,29 @@ def progress(description: str, *, quiet: bool = False) -> Iterator[None]:
 
 
 def output_path(path: Path | None) -> Path | None:
-    """Check an ``-o`` target before long work: its folder must exist (the file itself is
-    written later, atomically)."""
+    """Check an ``-o`` target before any work is done: it must not be a folder, and its
+    folder must exist or be creatable (no file in the way). Nothing is created here."""
     if path is None:
         return None
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise FormatError("cannot write: the folder does not exist", file=str(path))
     if path.is_dir():
         raise FormatError("cannot write: it is a folder", file=str(path))
+    ancestor = path.parent
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if ancestor.exists() and not ancestor.is_dir():
+        raise FormatError(f"cannot write: '{ancestor}' is a file, not a folder", file=str(path))
     return path
+
+
+def write_output(path: str | os.PathLike[str], data: str | bytes) -> None:
+    """Write ``data`` to ``path`` atomically, creating its folder first if needed: an
+    existing file is replaced whole or left as it was (:func:`fesinc.io.atomic_write`)."""
+    from fesinc.io.atomic import atomic_write
+
+    folder = Path(path).parent
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise FormatError(f"cannot create its folder: {exc.strerror or exc}",
+                          file=str(path)) from None
+    atomic_write(path, data)

@@ -120,7 +120,7 @@ def figure(model: Model, domains: Domains | None = None,
     for ax, name in zip(axes, names, strict=False):
         p = model.parameter[name]
         lo, hi = float(p.lo), float(p.hi)
-        pad = (hi - lo) * 0.06 or 0.5
+        pad = (hi - lo) * 0.09 or 0.5
         ax.set_ylim(lo - pad, hi + pad)
         ax.set_xlim(-margin, duration + margin)
         ax.axhspan(lo - pad, lo, color="#f4f4f4", zorder=0, lw=0)
@@ -142,8 +142,8 @@ def figure(model: Model, domains: Domains | None = None,
             if mine:
                 a, b = min(float(c.t) for c in mine), max(float(c.t) for c in mine)
                 ax.axvspan(a, b, color=INSTANCE, zorder=0, lw=0)
-                ax.text((a + b) / 2, 0.03, inst.name, transform=ax.get_xaxis_transform(),
-                        ha="center", va="bottom", fontsize=6, color="#8a7f5c", zorder=1)
+                ax.text((a + b) / 2, lo - pad / 2, inst.name, ha="center", va="center",
+                        fontsize=5.5, color="#7a6f4c", zorder=1)
         if not cps:
             ax.plot([0, duration], [float(p.neutral)] * 2, color=HELD, lw=1, ls=":")
             continue

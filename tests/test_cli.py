@@ -350,8 +350,20 @@ def test_unwritable_out_exits_2(command: str, tmp_path: Path) -> None:
     path = write(tmp_path, violated_doc())
     blocker = write(tmp_path, "x", "a_file")
     suffix = ".png" if command == "plot" else ".json"
-    for out in (blocker / f"out{suffix}", tmp_path / "no" / "such" / f"dir{suffix}", tmp_path):
+    for out in (blocker / f"out{suffix}", blocker / "sub" / f"dir{suffix}", tmp_path):
         assert_one_error(run(command, path, "-o", out), str(out))
+
+
+@pytest.mark.parametrize("command", ["solve", "plot"])
+def test_out_folder_is_created_only_on_success(command: str, tmp_path: Path) -> None:
+    suffix = ".png" if command == "plot" else ".json"
+    out = tmp_path / "new" / "folder" / f"out{suffix}"
+    failed = run(command, write(tmp_path, "{", "bad.json"), "-o", out)
+    assert failed.exit_code == 2
+    assert not (tmp_path / "new").exists()
+    result = run(command, write(tmp_path, violated_doc()), "-o", out)
+    assert result.exit_code == 0, result.stderr
+    assert out.is_file()
 
 
 def test_unsupported_model_names_the_backend_and_the_file(tmp_path: Path) -> None:
@@ -497,16 +509,27 @@ def test_insert_refused_names_the_conflict(tmp_path: Path) -> None:
     lib = _library()
     name, path = next(iter(sorted(lib.items())))
     block = blocks.load_block(path)
-    # a scene too short for the block: the block's own durations cannot fit
-    doc = tiny(duration=float(min(c.t for c in block.control_points) + Fraction(1, 25)) + 0.01)
-    doc["control_points"] = [cp for cp in doc["control_points"] if cp["t"] < doc["duration"]]
-    doc["constraints"], doc["frozen"] = [], []
+    first = min(block.control_points, key=lambda c: c.t)
+    p = block.parameter[first.parameter]
+    at = Fraction(1, 2)
+    t = float(at + first.t)
+    # two frozen points 0.04 s apart around where the block's first point lands: with a
+    # min_gap of 0.04 s nothing fits between them
+    doc = tiny(duration=float(at + max(c.t for c in block.control_points) + 1), min_gap=0.04)
+    doc["parameters"] = [{"name": p.name, "range": [float(p.lo), float(p.hi)],
+                          "neutral": float(p.neutral)}]
+    doc["control_points"] = [{"id": "f1", "parameter": p.name, "t": t - 0.02, "v": float(p.lo)},
+                             {"id": "f2", "parameter": p.name, "t": t + 0.02, "v": float(p.lo)}]
+    doc["constraints"], doc["frozen"] = [], ["f1", "f2"]
     source = write(tmp_path, doc)
     out = tmp_path / "out.json"
-    result = run("insert", source, name, "--at", "0", "-o", out)
+    result = run("insert", source, name, "--at", "1/2", "--prefix", "x_", "-o", out)
     assert result.exit_code == 1, result.stderr
-    assert result.stderr.startswith("refused: ")
-    assert "conflicting" in result.stderr or "inconsistent" in result.stderr
+    assert len(result.stderr.splitlines()) == 1
+    assert result.stderr.startswith(f"refused: {source}: inserting block '{name}' at 0.5 s")
+    if backends.get().capabilities.explains:
+        assert f"order:f1<x_{first.id}" in result.stderr
+        assert f"order:x_{first.id}<f2" in result.stderr
     assert not out.exists()
 
 
@@ -634,3 +657,32 @@ def test_import_fesinc_cli_is_light() -> None:
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          env={**os.environ, "PYTHONPATH": str(ROOT)}, check=True)
     assert "matplotlib" not in out.stdout and "highspy" not in out.stdout, out.stdout
+
+
+# --- progress ----------------------------------------------------------------------------------
+
+def test_progress_shows_on_a_terminal_only_and_never_with_json(
+        monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    import rich.console
+
+    from fesinc.cli_support import progress
+
+    with progress("working"):
+        pass
+    assert capsys.readouterr().err == ""  # not a terminal: quiet
+    monkeypatch.setattr(rich.console.Console, "is_terminal", property(lambda self: True))
+    with progress("working", quiet=True):
+        pass
+    assert capsys.readouterr().err == ""  # --json: quiet
+    with progress("working on it"):
+        pass
+    assert "working on it" in capsys.readouterr().err
+
+
+def test_native_prints_do_not_reach_stdout(capfd: pytest.CaptureFixture[str]) -> None:
+    from fesinc.cli_support import native_stdout_silenced
+
+    with native_stdout_silenced():
+        os.write(1, b"a native banner\n")
+    print("the output")
+    assert capfd.readouterr().out == "the output\n"
