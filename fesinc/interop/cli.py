@@ -22,6 +22,7 @@ from fesinc.cli_support import (
     print_json,
     progress,
     set_current_file,
+    write_output,
 )
 from fesinc.errors import FormatError
 
@@ -98,6 +99,8 @@ def _print_import(report: Any, out: Path | None) -> None:
             row.append(", ".join(f"{a}-{b}" if a != b else str(a) for a, b in p.gaps))
         table.add_row(*row)
     console = Console()
+    if not console.is_terminal:  # a file or a pipe: no terminal to fit, keep rows whole
+        console = Console(width=140)
     console.print(table)
     ratio = report.cps / report.samples if report.samples else 0.0
     console.print(f"{len(report.parameters)} parameters, {report.samples} samples -> "
@@ -139,8 +142,6 @@ def register(app: typer.Typer) -> None:
         """
         from fesinc.interop.recording import Tolerance, to_model
         from fesinc.io import dumps
-        from fesinc.io.atomic import atomic_write
-
         kind = _import_format(file, fmt)
         tol = Tolerance.parse(tolerance)
         output_path(out)
@@ -161,7 +162,7 @@ def register(app: typer.Typer) -> None:
                 recording = read_arkit(file, fps)
             model, report = to_model(recording, tol)
         if out is not None:
-            atomic_write(out, dumps(model))
+            write_output(out, dumps(model))
         if as_json:
             print_json({**report.to_json(), "output": None if out is None else str(out)})
         else:
@@ -187,8 +188,6 @@ def register(app: typer.Typer) -> None:
         as_json: JsonOption = False,
     ) -> None:
         """Export an animation: MPEG-4 FAP, glTF 2.0 morph-target animation, or CSV."""
-        from fesinc.io.atomic import atomic_write
-
         kind = _export_format(out, fmt)
         rate = _positive(fps, "--fps")
         if base is not None and kind != "gltf":
@@ -204,14 +203,14 @@ def register(app: typer.Typer) -> None:
                 from fesinc.interop.export_csv import csv_text
 
                 text = csv_text(model, rate)
-                atomic_write(out, text)
+                write_output(out, text)
                 summary["frames"] = text.count("\n") - 1
                 summary["parameters"] = [p.name for p in model.parameters]
             elif kind == "fap":
                 from fesinc.interop.fap import fap_parameters, fap_text
 
                 text = fap_text(model, rate)
-                atomic_write(out, text)
+                write_output(out, text)
                 mapped = {name for _, name in fap_parameters(model)}
                 summary["frames"] = (text.count("\n") - 1) // 2
                 summary["parameters"] = [p.name for p in model.parameters if p.name in mapped]
@@ -220,7 +219,7 @@ def register(app: typer.Typer) -> None:
                 from fesinc.interop.gltf import gltf_bytes
 
                 data, rep = gltf_bytes(model, base=base, binary=out.suffix.lower() == ".glb")
-                atomic_write(out, data)
+                write_output(out, data)
                 summary["keyframes"] = rep.keyframes
                 summary["meshes"] = {name: list(targets) for name, targets in rep.meshes}
                 summary["skipped"] = list(rep.unmatched)
