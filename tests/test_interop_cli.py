@@ -107,6 +107,8 @@ def test_export_gltf_into_a_user_model(tmp_path: Path) -> None:
     (["import", "{BEG}", "-o", "{BAD}/out.json"], "is a file, not a folder"),
     (["import", "{BAD}"], "bad.fap: line 3: too few values"),
     (["export", "{MODEL}", "-o", "x.bin"], "cannot tell the format"),
+    (["export", "{MODEL}", "-o", "x.csv", "--format", "usd"], "unknown format 'usd'"),
+    (["import", "{BEG}", "--format", "bvh"], "unknown format 'bvh'"),
     (["export", "{MODEL}", "-o", "x.csv", "--model", "f.glb"], "--model applies to the gltf"),
     (["export", "{MODEL}", "-o", "x.glb", "--fps", "30"], "--fps does not apply to gltf"),
     (["export", "{MODEL}", "-o", "x.csv", "--fps", "-3"], "--fps: must be positive"),

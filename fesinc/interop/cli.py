@@ -31,12 +31,16 @@ EXPORT_FORMATS = ("fap", "gltf", "csv")
 DEFAULT_TOLERANCE = "0.5%"
 
 
+def _checked(given: str, choices: tuple[str, ...]) -> str:
+    if given not in choices:
+        raise FormatError(f"unknown format {given!r} (choose {', '.join(choices)})",
+                          path="--format")
+    return given
+
+
 def _import_format(file: Path, given: str | None) -> str:
     if given is not None:
-        if given not in IMPORT_FORMATS:
-            raise FormatError(f"unknown format {given!r} (choose {', '.join(IMPORT_FORMATS)})",
-                              path="--format")
-        return given
+        return _checked(given, IMPORT_FORMATS)
     suffix = file.suffix.lower()
     if suffix == ".fap":
         return "fap"
@@ -48,10 +52,7 @@ def _import_format(file: Path, given: str | None) -> str:
 
 def _export_format(out: Path, given: str | None) -> str:
     if given is not None:
-        if given not in EXPORT_FORMATS:
-            raise FormatError(f"unknown format {given!r} (choose {', '.join(EXPORT_FORMATS)})",
-                              path="--format")
-        return given
+        return _checked(given, EXPORT_FORMATS)
     suffix = out.suffix.lower()
     found = {".fap": "fap", ".csv": "csv", ".gltf": "gltf", ".glb": "gltf"}.get(suffix)
     if found is None:
