@@ -48,6 +48,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
+from fesinc.backends.base import Status
 from fesinc.cli_support import (
     BackendOption,
     FesincGroup,
@@ -191,7 +192,11 @@ def _print_report(model: Model, file: Path, report: CheckReport) -> None:
               f"constraint{'s' if len(violated) != 1 else ''}:")
     for v in violated:
         con.print("  • " + escape(_violation_line(model, v)))
-    if report.consistent:
+    if not getattr(report, "decided", True):  # an outer backend that cannot tell
+        con.print(escape(f"? backend {report.backend} could neither prove the constraints "
+                         "consistent nor find a conflict; an exact backend can (see "
+                         "`fesinc backends`)"))
+    elif report.consistent:
         con.print("[green]✓[/] the constraints are consistent: "
                   + escape(f"`fesinc solve {file}` finds an animation that satisfies them"))
     elif report.conflict:
@@ -304,7 +309,7 @@ def domains(
     """
     model = load_model(file)
     d = _compute_domains(model, file, backend, as_json)
-    if not d.feasible and not d.bounds:
+    if d.status is Status.INFEASIBLE:
         report = _inconsistent_report(model, d)
         if as_json:
             print_json(report.to_json())
@@ -396,7 +401,7 @@ def solve(
     output_path(out)
     model = load_model(file)
     strategy = _strategy(model, order, value, seed)
-    with progress(f"solving {len(model.variables)} variables of {file}", quiet=out is None):
+    with progress(f"solving {len(model.variables)} variables of {file}"):
         solved = strategies.solve(model, strategy, backend)
     solved = replace(solved, strategy=model.strategy)
     _ensure_checks(solved, "solve")
@@ -427,24 +432,27 @@ def insert(
 ) -> None:
     """Insert a building block (a file or a library name) at a time.
 
-    Refused (exit 1, the conflict named) when the result would be inconsistent; when
-    the inserted points break a constraint, the animation is re-solved by its strategy.
+    Refused (exit 1, the conflict named) when the result would be inconsistent; the
+    animation is then re-solved by its strategy, as the editor does (a satisfied
+    animation is kept as it is with the "closest" value choice).
     """
-    from fesinc import blocks, strategies
-    from fesinc.api import check as run_check
+    from fesinc.session import Session
 
     output_path(out)
     start = parse_number(at, "--at")
     model = load_model(file)
-    the_block = blocks.find_block(model, block)
-    result = blocks.insert_block(model, the_block, start, prefix=prefix)
-    with progress(f"checking the insertion into {file}", quiet=out is None):
-        report = run_check(result, backend)
-        if not report.consistent:
+    with progress(f"inserting {block} into {file}"):
+        try:
+            session = Session(model, backend)
+        except InconsistentError as exc:
+            raise InconsistentError("the constraints of the file are inconsistent already",
+                                    conflict=exc.conflict) from None
+        try:
+            session.insert_block(block, start, prefix)
+        except InconsistentError as exc:
             raise InconsistentError(f"inserting block '{block}' at {short(start)} s would make "
-                                    "the constraints inconsistent", conflict=report.conflict)
-        if not report.satisfied:
-            result = replace(strategies.solve(result, None, backend), strategy=result.strategy)
+                                    "the constraints inconsistent", conflict=exc.conflict) from None
+    result = session.model
     _ensure_checks(result, "insert")
     _write_model(result, out)
     if out is not None:
@@ -493,7 +501,7 @@ def plot(
     model = load_model(file)
     names = _parameter_names(model, parameters)
     d = _compute_domains(model, file, backend, False)
-    inconsistent = not d.feasible and not d.bounds
+    inconsistent = d.status is Status.INFEASIBLE
     with progress(f"drawing {target}"):
         data = plotting.render(model, None if inconsistent else d, names, fmt=fmt)
     write_output(target, data)

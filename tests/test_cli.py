@@ -313,7 +313,7 @@ def _bad_files(tmp_path: Path) -> dict[str, Path]:
 
 BAD = ("malformed JSON", "truncated file", "unknown CP id", "NaN", "lo > hi", "missing file",
        "not an object", "a folder")
-COMMANDS = ("check", "domains", "solve", "plot")
+COMMANDS = ("check", "domains", "solve", "plot", "insert")
 
 
 def _command_args(command: str, path: Path, tmp_path: Path) -> list[str | Path]:
@@ -321,6 +321,8 @@ def _command_args(command: str, path: Path, tmp_path: Path) -> list[str | Path]:
         return [command, path, "-o", tmp_path / "out.png"]
     if command == "solve":
         return [command, path, "-o", tmp_path / "out.json"]
+    if command == "insert":
+        return [command, path, "blink", "--at", "0.2", "-o", tmp_path / "out.json"]
     return [command, path]
 
 
@@ -345,13 +347,14 @@ def test_unknown_backend_exits_2_listing_the_registered(command: str, tmp_path: 
         assert name in line
 
 
-@pytest.mark.parametrize("command", ["solve", "plot"])
+@pytest.mark.parametrize("command", ["solve", "plot", "insert"])
 def test_unwritable_out_exits_2(command: str, tmp_path: Path) -> None:
     path = write(tmp_path, violated_doc())
     blocker = write(tmp_path, "x", "a_file")
     suffix = ".png" if command == "plot" else ".json"
+    extra = ["blink", "--at", "0.2"] if command == "insert" else []
     for out in (blocker / f"out{suffix}", blocker / "sub" / f"dir{suffix}", tmp_path):
-        assert_one_error(run(command, path, "-o", out), str(out))
+        assert_one_error(run(command, path, *extra, "-o", out), str(out))
 
 
 @pytest.mark.parametrize("command", ["solve", "plot"])
@@ -531,6 +534,16 @@ def test_insert_refused_names_the_conflict(tmp_path: Path) -> None:
         assert f"order:f1<x_{first.id}" in result.stderr
         assert f"order:x_{first.id}<f2" in result.stderr
     assert not out.exists()
+
+
+def test_insert_into_an_inconsistent_file_is_refused(tmp_path: Path) -> None:
+    name = next(iter(sorted(_library())))
+    source = write(tmp_path, inconsistent_doc())
+    result = run("insert", source, name, "--at", "0.2")
+    assert result.exit_code == 1
+    assert result.stderr.startswith(f"refused: {source}: the constraints of the file are "
+                                    "inconsistent already")
+    assert result.stdout == ""
 
 
 def test_insert_bad_arguments(tmp_path: Path) -> None:
