@@ -1,0 +1,604 @@
+"""The editor's web server: a JSON API over one editing :class:`~fesinc.session.Session`.
+
+The page (``static/``) keeps no state of its own that matters: every answer of
+the API carries the whole editing state (the animation, its domains, the
+constraints as sentences, undo/redo availability...), and the page redraws from
+it after every call, so a refused or failed operation can never leave the page
+and the session disagreeing.
+
+Security (the server drives files on the user's disk, so a web page elsewhere
+must not be able to reach it):
+
+- it is meant to be bound to ``127.0.0.1`` only (:mod:`fesinc.editor.cli` does);
+- every request whose ``Host`` is not ``127.0.0.1:PORT`` or ``localhost:PORT``
+  is refused (DNS rebinding), and so is every request with an ``Origin`` other
+  than the server's own (cross-site requests);
+- every API call needs the random per-run token, in the ``X-Fesinc-Token``
+  header or the ``token`` query parameter;
+- no file path comes from the page except "save as", whose rule is in
+  :meth:`Editor.save_as_target`.
+
+Unsaved changes are written after every change to a recovery file beside the
+original (:func:`recovery_path`), removed on save, and offered back when the
+same file is opened again.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hmac
+import secrets
+import socket
+import threading
+from collections.abc import Awaitable, Callable, Mapping
+from datetime import UTC, datetime
+from fractions import Fraction
+from pathlib import Path
+from typing import Any
+
+from starlette.applications import Starlette
+from starlette.concurrency import run_in_threadpool
+from starlette.requests import Request
+from starlette.responses import FileResponse, JSONResponse, PlainTextResponse, Response
+from starlette.routing import Mount, Route
+from starlette.staticfiles import StaticFiles
+from starlette.types import ASGIApp, Receive, Scope, Send
+
+from fesinc.backends.base import refusal, requirements
+from fesinc.backends.registry import registrations
+from fesinc.errors import FesincError, InconsistentError
+from fesinc.io.atomic import atomic_write
+from fesinc.io.jsonformat import constraint_from_json, constraint_to_json, dumps, load
+from fesinc.model.animation import Model, Strategy
+from fesinc.model.constraints import split_variable
+from fesinc.model.numbers import fraction_text, to_fraction
+from fesinc.session import Session
+
+STATIC = Path(__file__).resolve().parent / "static"
+TOKEN_HEADER = "x-fesinc-token"
+RECOVERY_SUFFIX = ".fesinc-recovery.json"
+
+Handler = Callable[[dict[str, Any]], dict[str, Any] | None]
+
+
+def recovery_path(path: str | Path) -> Path:
+    """Where the unsaved changes of ``path`` are kept: ``.NAME.fesinc-recovery.json`` beside it."""
+    p = Path(path)
+    return p.with_name(f".{p.name}{RECOVERY_SUFFIX}")
+
+
+def new_token() -> str:
+    """A random per-run token (URL-safe, 128 bits)."""
+    return secrets.token_urlsafe(16)
+
+
+# --- the state the page draws ------------------------------------------------------------------
+
+def _num(x: Fraction | None) -> float | None:
+    return None if x is None else float(x)
+
+
+def _text(x: Fraction | None) -> str | None:
+    return None if x is None else fraction_text(x)
+
+
+def cps_of_origin(origin: str, model: Model) -> tuple[str, ...]:
+    """The control points a row origin (constraint id or implicit name) is about."""
+    con = model.constraint.get(origin)
+    if con is not None:
+        return con.cps()
+    kind, colon, rest = origin.partition(":")
+    if not colon:
+        return ()
+    if kind == "order":
+        return tuple(x for x in rest.split("<") if x in model.cp)
+    ref = rest
+    if "." in rest:
+        with contextlib.suppress(FesincError):
+            ref = split_variable(rest)[0]
+    return (ref,) if ref in model.cp else ()
+
+
+def _strategy_lists() -> tuple[list[str], list[str]]:
+    from fesinc import strategies
+
+    return list(strategies.orders()), list(strategies.values())
+
+
+def _block_library() -> dict[str, Path]:
+    from fesinc import blocks
+
+    return {name: Path(p) for name, p in blocks.library().items()}
+
+
+class Editor:
+    """The server side of one editing run: the session, its file rules and the recovery file.
+
+    Thread-safe: every operation runs under one lock, so the page's calls are
+    applied one at a time, in order.
+    """
+
+    def __init__(self, session: Session) -> None:
+        self.session = session
+        self.lock = threading.Lock()
+        self.version = 0
+        origin = Path(session.path) if session.path is not None else None
+        # "save as" stays in the folder of the file the editor was started on
+        self.root = origin.resolve().parent if origin is not None else Path.cwd().resolve()
+        self.restored = False  # a recovered animation not saved yet (unsaved even at undo start)
+        self.offer: Model | None = None
+        self.offer_time: str | None = None
+        self.offer_error: str | None = None
+        if origin is not None:
+            self._find_recovery(origin)
+
+    @classmethod
+    def open(cls, path: str | Path, backend: str | None = None) -> Editor:
+        return cls(Session.load(path, backend=backend))
+
+    # --- recovery -------------------------------------------------------------------------
+
+    def _find_recovery(self, origin: Path) -> None:
+        rec = recovery_path(origin)
+        if not rec.is_file():
+            return
+        try:
+            model = load(rec)
+        except FesincError as exc:
+            self.offer_error = f"a recovery file was found but cannot be read: {exc}"
+            return
+        if dumps(model) == dumps(self.session.model):
+            rec.unlink(missing_ok=True)  # nothing was lost
+            return
+        self.offer = model
+        self.offer_time = datetime.fromtimestamp(rec.stat().st_mtime, UTC).isoformat(
+            timespec="seconds")
+
+    @property
+    def dirty(self) -> bool:
+        return bool(self.session.dirty or self.restored)
+
+    def _sync_recovery(self) -> None:
+        """Keep the recovery file equal to the unsaved animation (or absent when saved)."""
+        if self.session.path is None or self.offer is not None:
+            return
+        rec = recovery_path(self.session.path)
+        if self.dirty:
+            atomic_write(rec, dumps(self.session.model))
+        else:
+            rec.unlink(missing_ok=True)
+
+    def restore(self, body: dict[str, Any]) -> dict[str, Any] | None:
+        """Take the recovered animation (``accept: true``) or throw it away."""
+        if self.offer is None:
+            raise FesincError("there is no recovered animation to restore")
+        if body.get("accept"):
+            # a recovered animation the constraints refuse stays on offer (it can be discarded)
+            self.session = Session(self.offer, backend=self.session.backend,
+                                   path=self.session.path)
+            self.restored = True
+        self.offer = None
+        self._sync_recovery()
+        return None
+
+    # --- save as --------------------------------------------------------------------------
+
+    def save_as_target(self, typed: str, *, outside_ok: bool) -> Path:
+        """The file a "save as" to ``typed`` writes, by this rule:
+
+        - a relative path is taken relative to the folder of the file the editor was
+          started on, and must stay inside that folder (no ``..`` out of it);
+        - an absolute path inside that folder is fine; an absolute path elsewhere
+          is accepted only with ``outside_ok`` (the page asks the user first);
+        - the name must end in ``.json``; folders must exist.
+        """
+        typed = typed.strip()
+        if not typed:
+            raise FesincError("save as: type a file name")
+        raw = Path(typed).expanduser()
+        target = (raw if raw.is_absolute() else self.root / raw).resolve()
+        inside = target.is_relative_to(self.root)
+        if not inside and not (raw.is_absolute() and outside_ok):
+            if raw.is_absolute():
+                raise FesincError(f"save as: {target} is outside {self.root}; confirm to "
+                                  "save there")
+            raise FesincError(f"save as: {typed!r} leads outside {self.root}; type an "
+                              "absolute path to save elsewhere")
+        if target.suffix.lower() != ".json":
+            raise FesincError(f"save as: {target.name!r} must end in .json")
+        if not target.parent.is_dir():
+            raise FesincError(f"save as: folder {target.parent} does not exist")
+        if target.is_dir():
+            raise FesincError(f"save as: {target} is a folder")
+        return target
+
+    # --- operations -----------------------------------------------------------------------
+
+    def _fraction(self, body: Mapping[str, Any], key: str) -> Fraction:
+        if key not in body:
+            raise FesincError(f"missing field '{key}'")
+        return to_fraction(body[key], key)
+
+    def _opt_fraction(self, body: Mapping[str, Any], key: str) -> Fraction | None:
+        return None if body.get(key) is None else self._fraction(body, key)
+
+    def _string(self, body: Mapping[str, Any], key: str) -> str:
+        value = body.get(key)
+        if not isinstance(value, str) or not value:
+            raise FesincError(f"field '{key}' must be a non-empty string")
+        return value
+
+    def op_move(self, body: dict[str, Any]) -> dict[str, Any]:
+        r = self.session.move(self._string(body, "cp"), t=self._opt_fraction(body, "t"),
+                              v=self._opt_fraction(body, "v"))
+        return {"move": {"requested": {k: float(x) for k, x in r.requested.items()},
+                         "applied": {k: float(x) for k, x in r.applied.items()},
+                         "changed": list(r.changed)}}
+
+    def op_add_cp(self, body: dict[str, Any]) -> dict[str, Any]:
+        new = self.session.add_cp(self._string(body, "parameter"), self._fraction(body, "t"),
+                                  self._fraction(body, "v"))
+        return {"selected": new}
+
+    def op_delete_cp(self, body: dict[str, Any]) -> None:
+        self.session.delete_cp(self._string(body, "cp"), cascade=bool(body.get("cascade")))
+
+    def _constraint(self, body: dict[str, Any]) -> Any:
+        obj = body.get("constraint")
+        if not isinstance(obj, dict):
+            raise FesincError("field 'constraint' must be a constraint object")
+        return constraint_from_json(obj, self.session.model, source="the constraint")
+
+    def op_add_constraint(self, body: dict[str, Any]) -> dict[str, Any]:
+        return {"added": self.session.add_constraint(self._constraint(body))}
+
+    def op_modify_constraint(self, body: dict[str, Any]) -> None:
+        cid = self._string(body, "id")
+        obj = body.get("constraint")
+        if isinstance(obj, dict):
+            obj = {**obj, "id": cid}
+            body = {**body, "constraint": obj}
+        self.session.modify_constraint(cid, self._constraint(body))
+
+    def op_delete_constraint(self, body: dict[str, Any]) -> None:
+        self.session.delete_constraint(self._string(body, "id"))
+
+    def op_freeze(self, body: dict[str, Any]) -> None:
+        self.session.freeze(self._string(body, "entry"))
+
+    def op_unfreeze(self, body: dict[str, Any]) -> None:
+        self.session.unfreeze(self._string(body, "entry"))
+
+    def op_insert_block(self, body: dict[str, Any]) -> dict[str, Any]:
+        name = self._string(body, "block")
+        library = _block_library()
+        if name not in library:
+            raise FesincError(f"unknown block {name!r}; the library has: "
+                              f"{', '.join(sorted(library)) or 'nothing'}")
+        prefix = body.get("prefix") or None
+        inst = self.session.insert_block(library[name], self._fraction(body, "at"),
+                                         prefix=prefix)
+        return {"instance": inst.name}
+
+    def op_delete_instance(self, body: dict[str, Any]) -> None:
+        self.session.delete_instance(self._string(body, "name"))
+
+    def op_strategy(self, body: dict[str, Any]) -> None:
+        current = self.session.model.strategy
+        order = body.get("order", current.order)
+        value = body.get("value", current.value)
+        seed = body.get("seed", current.seed)
+        orders, values = _strategy_lists()
+        if not isinstance(order, str) or order not in orders:
+            raise FesincError(f"unknown order {order!r}; known: {', '.join(orders)}")
+        if not isinstance(value, str) or value not in values:
+            raise FesincError(f"unknown value choice {value!r}; known: {', '.join(values)}")
+        if isinstance(seed, bool) or not isinstance(seed, int):
+            raise FesincError("seed must be an integer")
+        self.session.set_strategy(Strategy(order=order, value=value, seed=seed))
+
+    def op_backend(self, body: dict[str, Any]) -> None:
+        self.session.set_backend(self._string(body, "name"))
+
+    def op_undo(self, body: dict[str, Any]) -> dict[str, Any]:
+        return {"done": self.session.undo()}
+
+    def op_redo(self, body: dict[str, Any]) -> dict[str, Any]:
+        return {"done": self.session.redo()}
+
+    def op_save(self, body: dict[str, Any]) -> dict[str, Any]:
+        if self.session.path is None:
+            raise FesincError("this animation has no file yet: use save as")
+        self.session.save()
+        self.restored = False
+        return {"saved": str(self.session.path)}
+
+    def op_save_as(self, body: dict[str, Any]) -> dict[str, Any]:
+        target = self.save_as_target(self._string(body, "path"),
+                                     outside_ok=bool(body.get("outside_ok")))
+        if target.exists() and not body.get("overwrite"):
+            raise FileExistsError(str(target))
+        old = Path(self.session.path) if self.session.path is not None else None
+        self.session.save(target)
+        self.restored = False
+        if old is not None and old.resolve() != target:
+            recovery_path(old).unlink(missing_ok=True)  # its changes now live in target
+        return {"saved": str(target)}
+
+    def op_restore(self, body: dict[str, Any]) -> dict[str, Any] | None:
+        return self.restore(body)
+
+    def handlers(self) -> dict[str, Handler]:
+        return {name[3:]: getattr(self, name) for name in dir(self) if name.startswith("op_")}
+
+    def run(self, op: str, body: dict[str, Any]) -> tuple[int, dict[str, Any]]:
+        """Apply one operation; the answer always carries the state after it."""
+        handler = self.handlers().get(op)
+        if handler is None:
+            return 404, {"error": f"unknown operation {op!r}"}
+        with self.lock:
+            status: int = 200
+            out: dict[str, Any] = {}
+            if self.offer is not None and op != "restore":
+                status, out = 423, {"error": "restore or discard the recovered changes first"}
+            else:
+                try:
+                    out = handler(body) or {}
+                    self.version += 1
+                    self._sync_recovery()
+                except InconsistentError as exc:
+                    status = 409
+                    out = {"error": str(exc), "conflict": list(exc.conflict),
+                           "conflict_cps": self._conflict_cps(exc.conflict, body),
+                           "texts": self._conflict_texts(exc.conflict, body)}
+                except FileExistsError as exc:
+                    status, out = 409, {"error": f"{exc} exists", "exists": str(exc)}
+                except (FesincError, ValueError) as exc:
+                    status, out = 400, {"error": " ".join(str(exc).split())}
+                except Exception as exc:  # a bug: say so, and still send the true state
+                    status, out = 500, {"error": f"internal error: {type(exc).__name__}: {exc}"}
+            out["state"] = self.state()
+            return status, out
+
+    def _conflict_texts(self, conflict: tuple[str, ...], body: Mapping[str, Any]
+                        ) -> dict[str, str]:
+        """Sentences for the conflicting origins that are not (yet) in the model: the
+        refused constraint itself, or the new version of an edited one."""
+        obj = body.get("constraint")
+        if not isinstance(obj, dict):
+            return {}
+        if isinstance(body.get("id"), str):
+            obj = {**obj, "id": body["id"]}
+        try:
+            con = constraint_from_json(obj, self.session.model)
+        except (FesincError, ValueError):
+            return {}
+        return {con.id: f"the new constraint: {con.describe()}"} if con.id in conflict else {}
+
+    def _conflict_cps(self, conflict: tuple[str, ...], body: Mapping[str, Any]) -> list[str]:
+        model = self.session.model
+        out: dict[str, None] = {}
+        for origin in conflict:
+            out.update(dict.fromkeys(cps_of_origin(origin, model)))
+        obj = body.get("constraint")
+        if isinstance(obj, dict):  # the refused constraint itself is not in the model
+            with contextlib.suppress(FesincError, ValueError, TypeError):
+                out.update(dict.fromkeys(c for c in constraint_from_json(obj, model).cps()
+                                         if c in model.cp))
+        return list(out)
+
+    def state(self) -> dict[str, Any]:
+        """Everything the page draws, from the session (the only source of truth)."""
+        s = self.session
+        model = s.model
+        dom = s.domains
+        frozen = model.frozen_variables
+        owner = {cp: i.name for i in model.instances for cp in i.control_points}
+        cowner = {c: i.name for i in model.instances for c in i.constraints}
+        orders, values = _strategy_lists()
+        needs = requirements(model.system)
+        backends = []
+        for reg in registrations():
+            av = reg.availability()
+            why = av.reason if not av.ok else refusal(reg.capabilities, needs)
+            backends.append({"name": reg.name, "usable": why is None, "why": why or "",
+                             "kind": reg.capabilities.kind_for(model.system).value})
+        bounds = {}
+        for var, (lo, hi) in dom.bounds.items():
+            bounds[var] = [_num(lo), _num(hi), _text(lo), _text(hi)]
+        strategy = model.strategy
+        path = Path(s.path) if s.path is not None else None
+        return {
+            "version": self.version,
+            "file": path.name if path else model.name or "untitled",
+            "path": str(path) if path else None,
+            "folder": str(self.root),
+            "name": model.name,
+            "dirty": self.dirty,
+            "can_undo": bool(s.can_undo),
+            "can_redo": bool(s.can_redo),
+            "undo_label": s.history[-1] if s.history else None,
+            "redo_label": s.future[0] if s.future else None,
+            "duration": float(model.duration),
+            "fps": float(model.fps),
+            "gap": float(model.gap),
+            "parameters": [{"name": p.name, "lo": float(p.lo), "hi": float(p.hi),
+                            "neutral": float(p.neutral), "fap": p.fap}
+                           for p in model.parameters],
+            "cps": [{"id": c.id, "parameter": c.parameter, "t": float(c.t), "v": float(c.v),
+                     "t_text": fraction_text(c.t), "v_text": fraction_text(c.v),
+                     "frozen_t": f"{c.id}.t" in frozen, "frozen_v": f"{c.id}.v" in frozen,
+                     "instance": owner.get(c.id)} for c in model.control_points],
+            "constraints": [{"id": c.id, "type": c.TYPE, "text": c.describe(),
+                             "cps": list(c.cps()), "json": constraint_to_json(c),
+                             "instance": cowner.get(c.id)} for c in model.constraints],
+            "frozen": list(model.frozen),
+            "domains": {"backend": dom.backend, "kind": dom.kind.value,
+                        "feasible": dom.feasible, "conflict": list(dom.conflict),
+                        "bounds": bounds},
+            "strategy": {"order": strategy.order if isinstance(strategy.order, str)
+                         else list(strategy.order),
+                         "value": strategy.value, "seed": strategy.seed},
+            "orders": orders,
+            "values": values,
+            "backends": backends,
+            "blocks": sorted(_block_library()),
+            "instances": [{"name": i.name, "block": i.block, "at": float(i.at),
+                           "cps": list(i.control_points)} for i in model.instances],
+            "recovery": ({"time": self.offer_time, "cps": len(self.offer.control_points)}
+                         if self.offer is not None else None),
+            "notice": self.offer_error,
+        }
+
+
+# --- the HTTP layer ------------------------------------------------------------------------------
+
+class LocalOnly:
+    """ASGI middleware: refuse requests not addressed to this server by a page of its own.
+
+    ``Host`` must be ``127.0.0.1:PORT`` or ``localhost:PORT`` (a DNS-rebinding page
+    sends its own host name); an ``Origin``, when present, must be the server's own.
+    """
+
+    def __init__(self, app: ASGIApp, port: int) -> None:
+        self.app = app
+        self.hosts = {f"127.0.0.1:{port}", f"localhost:{port}"}
+        self.origins = {f"http://{h}" for h in self.hosts}
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] in ("http", "websocket"):
+            headers = {k.decode("latin-1").lower(): v.decode("latin-1")
+                       for k, v in scope.get("headers", [])}
+            host = headers.get("host", "")
+            origin = headers.get("origin")
+            why = None
+            if host not in self.hosts:
+                why = f"refused: Host {host!r} is not this editor"
+            elif origin is not None and origin not in self.origins:
+                why = f"refused: Origin {origin!r} is not this editor"
+            if why is not None:
+                if scope["type"] == "http":
+                    await PlainTextResponse(why, status_code=403)(scope, receive, send)
+                else:
+                    await send({"type": "websocket.close", "code": 1008})
+                return
+        await self.app(scope, receive, send)
+
+
+SECURITY_HEADERS = {
+    "Cache-Control": "no-store",
+    "X-Frame-Options": "DENY",
+    "X-Content-Type-Options": "nosniff",
+    "Referrer-Policy": "no-referrer",
+    "Content-Security-Policy": ("default-src 'self'; img-src 'self' data:; "
+                                "style-src 'self' 'unsafe-inline'; frame-ancestors 'none'"),
+}
+
+
+def create_app(editor: Editor, *, token: str, port: int) -> Starlette:
+    """The Starlette application for ``editor``, answering only on ``127.0.0.1:port``.
+
+    ``GET /?token=T`` serves the page; ``GET /api/state`` and ``POST /api/OP`` (OP
+    one of :meth:`Editor.handlers`) answer JSON with the new ``state``.
+    """
+
+    def authorised(request: Request) -> bool:
+        given = request.headers.get(TOKEN_HEADER) or request.query_params.get("token") or ""
+        return hmac.compare_digest(given.encode(), token.encode())
+
+    def guarded(fn: Callable[[Request], Awaitable[Response]]
+                ) -> Callable[[Request], Awaitable[Response]]:
+        async def wrapper(request: Request) -> Response:
+            if not authorised(request):
+                return JSONResponse({"error": "missing or wrong token: open the URL that "
+                                     "'fesinc edit' printed"}, status_code=403,
+                                    headers=SECURITY_HEADERS)
+            return await fn(request)
+        return wrapper
+
+    async def index(request: Request) -> Response:
+        return FileResponse(STATIC / "index.html", headers=SECURITY_HEADERS)
+
+    async def state(request: Request) -> Response:
+        def read() -> dict[str, Any]:
+            with editor.lock:
+                return editor.state()
+        return JSONResponse(await run_in_threadpool(read), headers=SECURITY_HEADERS)
+
+    async def operation(request: Request) -> Response:
+        op = request.path_params["op"]
+        try:
+            body = await request.json() if await request.body() else {}
+        except ValueError:
+            return JSONResponse({"error": "the request body is not JSON"}, status_code=400,
+                                headers=SECURITY_HEADERS)
+        if not isinstance(body, dict):
+            return JSONResponse({"error": "the request body must be a JSON object"},
+                                status_code=400, headers=SECURITY_HEADERS)
+        status, out = await run_in_threadpool(editor.run, op, body)
+        return JSONResponse(out, status_code=status, headers=SECURITY_HEADERS)
+
+    routes = [
+        Route("/", guarded(index)),
+        Route("/api/state", guarded(state)),
+        Route("/api/{op}", guarded(operation), methods=["POST"]),
+        Mount("/static", StaticFiles(directory=STATIC), name="static"),
+    ]
+    app = Starlette(routes=routes)
+    app.add_middleware(LocalOnly, port=port)
+    return app
+
+
+class LocalServer:
+    """The editor served by uvicorn on ``127.0.0.1:port`` (0: a free port), never elsewhere.
+
+    The socket is bound here, before the app is built, so that the Host/Origin
+    checks know the real port. :meth:`serve` runs in the calling thread until
+    Ctrl+C; :meth:`start` / :meth:`stop` run it in a background thread (tests).
+    """
+
+    def __init__(self, editor: Editor, *, port: int = 0, token: str | None = None) -> None:
+        import uvicorn
+
+        self.editor = editor
+        self.token = token or new_token()
+        self.socket = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        try:
+            self.socket.bind(("127.0.0.1", port))
+        except OSError as exc:
+            self.socket.close()
+            raise FesincError(f"--port {port}: cannot listen on 127.0.0.1:{port}: "
+                              f"{exc.strerror or exc}") from None
+        self.port: int = self.socket.getsockname()[1]
+        self.app = create_app(editor, token=self.token, port=self.port)
+        config = uvicorn.Config(self.app, log_level="warning", lifespan="off",
+                                access_log=False)
+        self.server = uvicorn.Server(config)
+        self._thread: threading.Thread | None = None
+
+    @property
+    def url(self) -> str:
+        return f"http://127.0.0.1:{self.port}/?token={self.token}"
+
+    def serve(self) -> None:
+        self.server.run(sockets=[self.socket])
+
+    def start(self, timeout: float = 10.0) -> LocalServer:
+        self._thread = threading.Thread(target=self.serve, name="fesinc-editor", daemon=True)
+        self._thread.start()
+        waited = 0.0
+        while not self.server.started and waited < timeout:
+            if not self._thread.is_alive():
+                raise FesincError("the editor server stopped while starting")
+            threading.Event().wait(0.02)
+            waited += 0.02
+        return self
+
+    def stop(self) -> None:
+        self.server.should_exit = True
+        if self._thread is not None:
+            self._thread.join(timeout=10)
+        self.socket.close()
+
+
+__all__ = ["Editor", "LocalOnly", "LocalServer", "create_app", "new_token", "recovery_path"]

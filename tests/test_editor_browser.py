@@ -1,0 +1,248 @@
+"""The editor in real headless Chromium (Debian's ``chromium`` driven by Playwright).
+
+The server runs in a thread on a free port of 127.0.0.1; the page is driven with
+the mouse and keyboard as a person would. Set ``FESINC_SCREENSHOTS=DIR`` to also
+write the documentation's screenshots of ``examples/scene.json`` into DIR.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from collections.abc import Callable, Iterator
+from fractions import Fraction
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+import fesinc
+from fesinc.editor.server import Editor, LocalServer, recovery_path
+
+CHROMIUM = shutil.which("chromium")
+pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed "
+                                "(apt-get install chromium); .ci/run installs it")
+sync_api = pytest.importorskip("playwright.sync_api")
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
+        "--disable-component-update", "--disable-sync", "--no-first-run"]
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Any]:
+    with sync_api.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+        yield b
+        b.close()
+
+
+class Running:
+    """A server for one file and a page on it."""
+
+    def __init__(self, browser: Any, path: Path, *, width: int = 1500, height: int = 900) -> None:
+        self.path = path
+        self.server = LocalServer(Editor.open(path)).start()
+        # bypass_csp: Playwright's wait_for_function evaluates strings, which the page's
+        # Content-Security-Policy (rightly) forbids
+        self.context = browser.new_context(viewport={"width": width, "height": height},
+                                           bypass_csp=True)
+        self.page = self.context.new_page()
+        self.errors: list[str] = []
+        self.page.on("pageerror", lambda e: self.errors.append(str(e)))
+        self.open()
+
+    def open(self) -> None:
+        self.page.goto(self.server.url)
+        self.settle()
+
+    def settle(self) -> None:
+        """Wait until the page has drawn a state and has no call in flight."""
+        self.page.wait_for_function("document.body.dataset.version !== undefined && "
+                                    "document.body.dataset.busy !== '1'")
+
+    def version(self) -> int:
+        """How many API calls the page has had answered so far."""
+        return int(self.page.evaluate("+(document.body.dataset.calls || 0)"))
+
+    def do(self, action: Callable[[], object]) -> None:
+        """Run a user action and wait for the server's answer to it."""
+        before = self.version()
+        action()
+        self.after(before)
+
+    def after(self, calls: int) -> None:
+        """Wait until a call after the first ``calls`` was answered and none is in flight."""
+        self.page.wait_for_function(f"+(document.body.dataset.calls || 0) > {calls} && "
+                                    "document.body.dataset.busy !== '1'")
+
+    def state(self) -> dict[str, Any]:
+        st: dict[str, Any] = self.page.evaluate("window.fesincEditor.state()")
+        return st
+
+    def cp_xy(self, cp: str) -> tuple[float, float]:
+        box = self.page.locator(f"#cp-{cp}").bounding_box()
+        assert box is not None
+        return box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+
+    def close(self) -> None:
+        self.context.close()
+        self.server.stop()
+
+
+@pytest.fixture
+def smile(tmp_path: Path) -> Path:
+    target = tmp_path / "smile.json"
+    shutil.copy(EXAMPLES / "smile.json", target)
+    return target
+
+
+@pytest.fixture
+def run(browser: Any, smile: Path) -> Iterator[Running]:
+    """The editor on a copy of examples/smile.json; fails on any script error of the page."""
+    running = Running(browser, smile)
+    try:
+        yield running
+        assert running.errors == []
+    finally:
+        running.close()
+
+
+def cps(state: dict[str, Any]) -> dict[str, tuple[str, str]]:
+    return {c["id"]: (c["t_text"], c["v_text"]) for c in state["cps"]}
+
+
+def test_drag_refuse_undo_save_reload(run: Running, smile: Path) -> None:
+    page = run.page
+    before = run.state()
+    hi_text = before["domains"]["bounds"]["ly1.v"][3]
+    assert Fraction(hi_text) < 1, "the test needs a value domain narrower than the range"
+
+    # drag ly1 straight up, far beyond the top of its value domain
+    x, y = run.cp_xy("ly1")
+    top = page.locator('[data-dom="ly1.v"]').bounding_box()
+    assert top is not None
+    page.mouse.move(x, y)
+    page.mouse.down()
+    for k in range(1, 11):
+        page.mouse.move(x, y - 20 * k)
+    # still pressed: the point stops at the end of its grey value bar
+    _, y_drag = run.cp_xy("ly1")
+    assert abs(y_drag - top["y"]) < 1.5, (y_drag, top)
+    assert "domain end" in (page.locator("#drag-tip").text_content() or "")
+    run.do(lambda: page.mouse.up())
+
+    after = run.state()
+    ly1 = next(c for c in after["cps"] if c["id"] == "ly1")
+    assert Fraction(ly1["v_text"]) == Fraction(hi_text)
+    assert ly1["t_text"] == "0.9", "a vertical drag keeps the time exactly"
+    moved = {k for k, v in cps(after).items() if cps(before)[k] != v} - {"ly1"}
+    assert moved, "the strategy re-solved other control points"
+    assert after["dirty"]
+    assert recovery_path(smile).is_file()
+
+    # save: the file on disk passes `fesinc check`
+    run.do(lambda: page.click("#save"))
+    report = fesinc.check(fesinc.load(smile))
+    assert report.consistent and report.satisfied
+    from typer.testing import CliRunner
+
+    from fesinc.cli import app
+    result = CliRunner().invoke(app, ["check", str(smile)])
+    assert result.exit_code == 0, result.output
+    assert not recovery_path(smile).exists()
+
+    # a contradictory constraint: refused, the conflict shown on the curves
+    saved = run.state()
+    page.click("#add-constraint summary")
+    page.select_option("#add-type", "duration")
+    page.locator("#cp-ly0").click()
+    page.locator("#cp-ly3").click()
+    assert page.input_value('[data-slot="from"]') == "ly0"
+    assert page.input_value('[data-slot="to"]') == "ly3"
+    page.fill("#add-lo", "5")
+    run.do(lambda: page.click("#add-submit"))
+    assert "Refused" in page.locator("#status").inner_text()
+    assert page.locator(".halo").count() >= 2
+    assert page.locator(".link.conflict").count() >= 1
+    refused = run.state()
+    assert cps(refused) == cps(saved)
+    assert [c["id"] for c in refused["constraints"]] == [c["id"] for c in saved["constraints"]]
+
+    # undo (Ctrl+Z) takes back the drag
+    page.locator("#score").click(position={"x": 5, "y": 5})
+    run.do(lambda: page.keyboard.press("Control+z"))
+    assert cps(run.state()) == cps(before)
+    assert run.state()["can_redo"]
+
+    # save again (Ctrl+S), reload: the page shows the file as saved
+    run.do(lambda: page.keyboard.press("Control+s"))
+    assert fesinc.load(smile).cp["ly1"].v == Fraction("0.6")
+    run.open()
+    reloaded = run.state()
+    assert cps(reloaded) == cps(before) and not reloaded["dirty"]
+    assert reloaded["recovery"] is None
+    assert not page.locator("#modal").is_visible()
+
+
+def test_shift_drag_in_time_stays_inside_the_time_domain(run: Running) -> None:
+    page = run.page
+    st = run.state()
+    thi_text = st["domains"]["bounds"]["ly2.t"][3]
+    x, y = run.cp_xy("ly2")
+    bar = page.locator('[data-dom="ly2.t"]').bounding_box()
+    assert bar is not None
+    page.mouse.move(x, y)
+    page.mouse.down()
+    page.keyboard.down("Shift")
+    for k in range(1, 16):
+        page.mouse.move(x + 40 * k, y + 3)
+    x_drag, y_drag = run.cp_xy("ly2")
+    assert abs(x_drag - (bar["x"] + bar["width"])) < 1.5
+    assert abs(y_drag - y) < 0.5, "shift keeps the value"
+    run.do(page.mouse.up)
+    page.keyboard.up("Shift")
+    ly2 = next(c for c in run.state()["cps"] if c["id"] == "ly2")
+    assert Fraction(ly2["t_text"]) == Fraction(thi_text)
+
+
+def test_freeze_by_alt_click_and_inspector(run: Running) -> None:
+    page = run.page
+    run.do(lambda: page.locator("#cp-ly2").click(modifiers=["Alt"]))
+    ly2 = next(c for c in run.state()["cps"] if c["id"] == "ly2")
+    assert ly2["frozen_t"] and ly2["frozen_v"]
+    assert page.locator("#cp-ly2").evaluate("e => e.tagName") == "rect"  # drawn as a square
+    run.do(lambda: page.click("#insp-freeze"))
+    assert not next(c for c in run.state()["cps"] if c["id"] == "ly2")["frozen_t"]
+    run.do(lambda: page.click("#insp-freeze-t"))
+    ly2 = next(c for c in run.state()["cps"] if c["id"] == "ly2")
+    assert ly2["frozen_t"] and not ly2["frozen_v"]
+
+
+def test_screenshots_of_the_scene(browser: Any, tmp_path: Path) -> None:
+    scene = tmp_path / "scene.json"
+    shutil.copy(EXAMPLES / "scene.json", scene)
+    out = Path(os.environ.get("FESINC_SCREENSHOTS", tmp_path))
+    run = Running(browser, scene, width=1600, height=960)
+    page = run.page
+    try:
+        page.evaluate("window.fesincEditor.setPlayhead(0.96)")
+        page.locator("#cp-s1_ly1").click()
+        page.mouse.move(5, 5)
+        page.screenshot(path=str(out / "editor.png"))
+        # a refused constraint, as the animator sees it
+        page.click("#add-constraint summary")
+        page.select_option("#add-type", "duration")
+        page.locator("#cp-s1_ly0").click()
+        page.locator("#cp-s1_ly1").click()
+        page.fill("#add-lo", "1")  # the smile's attack lasts 0.2 to 0.6 s
+        run.do(lambda: page.click("#add-submit"))
+        page.mouse.move(5, 5)
+        assert "Refused" in page.locator("#status").inner_text()
+        assert page.locator("#conflict-banner").is_visible()
+        page.screenshot(path=str(out / "editor-conflict.png"))
+        for name in ("editor.png", "editor-conflict.png"):
+            assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert run.errors == []
+    finally:
+        run.close()

@@ -1,0 +1,372 @@
+"""The editor's server: token, Host and Origin checks, every API operation, recovery, save as."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from collections.abc import Iterator
+from fractions import Fraction
+from pathlib import Path
+from typing import Any
+
+import pytest
+from starlette.testclient import TestClient
+
+import fesinc
+from fesinc.editor.server import Editor, create_app, recovery_path
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+PORT = 48123
+TOKEN = "test-token-123"
+BASE = f"http://127.0.0.1:{PORT}"
+
+
+@pytest.fixture
+def smile(tmp_path: Path) -> Path:
+    target = tmp_path / "smile.json"
+    shutil.copy(EXAMPLES / "smile.json", target)
+    return target
+
+
+def client_for(editor: Editor, base: str = BASE) -> TestClient:
+    return TestClient(create_app(editor, token=TOKEN, port=PORT), base_url=base)
+
+
+@pytest.fixture
+def client(smile: Path) -> Iterator[TestClient]:
+    with client_for(Editor.open(smile)) as c:
+        yield c
+
+
+def call(c: TestClient, op: str, **body: Any) -> tuple[int, dict[str, Any]]:
+    r = c.post(f"/api/{op}", json=body, headers={"X-Fesinc-Token": TOKEN})
+    return r.status_code, r.json()
+
+
+def state(c: TestClient) -> dict[str, Any]:
+    r = c.get("/api/state", headers={"X-Fesinc-Token": TOKEN})
+    assert r.status_code == 200
+    data: dict[str, Any] = r.json()
+    return data
+
+
+def same(a: dict[str, Any], b: dict[str, Any]) -> bool:
+    """Two states equal apart from the operation counter."""
+    strip = {"version"}
+    return {k: v for k, v in a.items() if k not in strip} == \
+        {k: v for k, v in b.items() if k not in strip}
+
+
+# --- security -----------------------------------------------------------------------------------
+
+def test_api_needs_the_token(client: TestClient) -> None:
+    assert client.get("/api/state").status_code == 403
+    assert client.get("/api/state", headers={"X-Fesinc-Token": "wrong"}).status_code == 403
+    assert client.post("/api/undo", json={}).status_code == 403
+    assert client.get("/api/state", headers={"X-Fesinc-Token": TOKEN}).status_code == 200
+    assert client.get(f"/api/state?token={TOKEN}").status_code == 200
+    assert client.get("/").status_code == 403
+    page = client.get(f"/?token={TOKEN}")
+    assert page.status_code == 200 and "app.js" in page.text
+    assert "frame-ancestors 'none'" in page.headers["content-security-policy"]
+
+
+def test_a_refused_call_changes_nothing(client: TestClient) -> None:
+    before = state(client)
+    r = client.post("/api/move", json={"cp": "ly1", "v": "0.7"})
+    assert r.status_code == 403
+    assert same(state(client), before)
+
+
+@pytest.mark.parametrize("host", ["evil.example", f"evil.example:{PORT}", "127.0.0.1",
+                                  f"127.0.0.1:{PORT + 1}", f"localhost.evil:{PORT}",
+                                  f"[::1]:{PORT}"])
+def test_foreign_host_is_refused(client: TestClient, host: str) -> None:
+    r = client.get(f"/api/state?token={TOKEN}", headers={"Host": host})
+    assert r.status_code == 403
+    assert "Host" in r.text
+
+
+@pytest.mark.parametrize("host", [f"127.0.0.1:{PORT}", f"localhost:{PORT}"])
+def test_own_host_is_accepted(client: TestClient, host: str) -> None:
+    r = client.get(f"/api/state?token={TOKEN}", headers={"Host": host})
+    assert r.status_code == 200
+
+
+@pytest.mark.parametrize("origin", ["http://evil.example", f"http://127.0.0.1:{PORT + 1}",
+                                    f"https://127.0.0.1:{PORT}", "null"])
+def test_foreign_origin_is_refused(client: TestClient, origin: str) -> None:
+    before = state(client)
+    r = client.post("/api/move", json={"cp": "ly1", "v": "0.7"},
+                    headers={"X-Fesinc-Token": TOKEN, "Origin": origin})
+    assert r.status_code == 403 and "Origin" in r.text
+    assert same(state(client), before)
+
+
+def test_own_origin_is_accepted(client: TestClient) -> None:
+    for origin in (f"http://127.0.0.1:{PORT}", f"http://localhost:{PORT}"):
+        r = client.get("/api/state", headers={"X-Fesinc-Token": TOKEN, "Origin": origin})
+        assert r.status_code == 200
+
+
+def test_static_files_are_served(client: TestClient) -> None:
+    for name in ("app.js", "style.css", "index.html"):
+        assert client.get(f"/static/{name}").status_code == 200
+
+
+# --- the state --------------------------------------------------------------------------------
+
+def test_state_describes_the_session(client: TestClient, smile: Path) -> None:
+    s = state(client)
+    model = fesinc.load(smile)
+    assert s["file"] == "smile.json" and not s["dirty"] and not s["can_undo"]
+    assert [p["name"] for p in s["parameters"]] == [p.name for p in model.parameters]
+    assert {c["id"] for c in s["cps"]} == set(model.cp)
+    texts = {c["id"]: c["text"] for c in s["constraints"]}
+    assert texts["hold"] == model.constraint["hold"].describe()
+    assert set(s["domains"]["bounds"]) == set(model.variables)
+    _, _, lo_text, hi_text = s["domains"]["bounds"]["ly1.v"]
+    assert Fraction(lo_text) <= Fraction("0.6") <= Fraction(hi_text)
+    assert s["orders"] and s["values"] and s["backends"]
+
+
+# --- operations ---------------------------------------------------------------------------------
+
+def test_move_is_clamped_to_the_domain_and_the_rest_re_solved(client: TestClient,
+                                                               smile: Path) -> None:
+    s = state(client)
+    hi_text = s["domains"]["bounds"]["ly1.v"][3]
+    status, out = call(client, "move", cp="ly1", v="1")
+    assert status == 200
+    assert out["move"]["applied"]["ly1.v"] == float(Fraction(hi_text))
+    ly1 = next(c for c in out["state"]["cps"] if c["id"] == "ly1")
+    assert Fraction(ly1["v_text"]) == Fraction(hi_text)
+    assert out["state"]["dirty"] and out["state"]["can_undo"]
+    assert call(client, "save")[0] == 200
+    report = fesinc.check(fesinc.load(smile))
+    assert report.consistent and report.satisfied
+
+
+def test_refused_constraint_leaves_the_state_unchanged(client: TestClient) -> None:
+    before = state(client)
+    status, out = call(client, "add_constraint", constraint={
+        "type": "duration", "from": "ly0", "to": "ly3", "in": [5, None]})
+    assert status == 409
+    assert out["conflict"], "the refusal names the conflicting constraints"
+    assert {"ly0", "ly3"} <= set(out["conflict_cps"])
+    assert same(out["state"], before)
+    assert same(state(client), before)
+
+
+def test_add_modify_delete_constraint(client: TestClient) -> None:
+    status, out = call(client, "add_constraint", constraint={
+        "id": "late", "type": "time_range", "cp": "ly3", "in": [2, 3]})
+    assert status == 200 and out["added"] == "late"
+    texts = {c["id"]: c["text"] for c in out["state"]["constraints"]}
+    assert texts["late"] == "ly3 happens at between 2 and 3 s"
+    status, out = call(client, "modify_constraint", id="late", constraint={
+        "type": "time_range", "cp": "ly3", "in": [2.2, 3]})
+    assert status == 200
+    con = next(c for c in out["state"]["constraints"] if c["id"] == "late")
+    assert con["json"]["in"] == ["2.2", "3"], "exact numbers travel as text"
+    lo = out["state"]["domains"]["bounds"]["ly3.t"][0]
+    assert lo >= 2.2
+    status, out = call(client, "delete_constraint", id="late")
+    assert status == 200 and "late" not in {c["id"] for c in out["state"]["constraints"]}
+
+
+def test_refused_interval_edit_leaves_the_state_unchanged(client: TestClient) -> None:
+    before = state(client)
+    status, out = call(client, "modify_constraint", id="hold", constraint={
+        "type": "duration", "from": "ly1", "to": "ly2", "in": [4, None]})
+    assert status == 409 and out["conflict"]
+    assert same(state(client), before)
+
+
+def test_freeze_and_unfreeze(client: TestClient) -> None:
+    status, out = call(client, "freeze", entry="ly2")
+    assert status == 200
+    ly2 = next(c for c in out["state"]["cps"] if c["id"] == "ly2")
+    assert ly2["frozen_t"] and ly2["frozen_v"]
+    lo, hi, _, _ = out["state"]["domains"]["bounds"]["ly2.t"]
+    assert lo == hi == ly2["t"]
+    status, out = call(client, "unfreeze", entry="ly2")
+    ly2 = next(c for c in out["state"]["cps"] if c["id"] == "ly2")
+    assert status == 200 and not ly2["frozen_t"]
+    status, out = call(client, "freeze", entry="ly2.v")
+    ly2 = next(c for c in out["state"]["cps"] if c["id"] == "ly2")
+    assert status == 200 and ly2["frozen_v"] and not ly2["frozen_t"]
+
+
+def test_add_and_delete_cp(client: TestClient) -> None:
+    status, out = call(client, "add_cp", parameter="mouth_l_y", t="3.5", v="0.1")
+    assert status == 200
+    new = out["selected"]
+    cp = next(c for c in out["state"]["cps"] if c["id"] == new)
+    assert cp["parameter"] == "mouth_l_y" and cp["t_text"] == "3.5"
+    status, out = call(client, "delete_cp", cp=new)
+    assert status == 200 and new not in {c["id"] for c in out["state"]["cps"]}
+
+
+def test_delete_named_cp_needs_cascade(client: TestClient) -> None:
+    before = state(client)
+    status, out = call(client, "delete_cp", cp="ly3")
+    assert status in (400, 409) and out["error"]
+    assert same(state(client), before)
+    status, out = call(client, "delete_cp", cp="ly3", cascade=True)
+    assert status == 200
+    assert "ly3" not in {c["id"] for c in out["state"]["cps"]}
+    assert all("ly3" not in c["cps"] for c in out["state"]["constraints"])
+
+
+def test_undo_redo(client: TestClient) -> None:
+    before = state(client)
+    assert call(client, "move", cp="ly1", v="0.5")[0] == 200
+    after = state(client)
+    status, out = call(client, "undo")
+    assert status == 200 and out["done"]
+    assert out["state"]["cps"] == before["cps"] and out["state"]["can_redo"]
+    status, out = call(client, "redo")
+    assert status == 200 and out["done"] and out["state"]["cps"] == after["cps"]
+    assert call(client, "redo")[1]["done"] is False
+
+
+def test_strategy_and_backend(client: TestClient) -> None:
+    s = state(client)
+    value = s["values"][-1]
+    status, out = call(client, "strategy", value=value)
+    assert status == 200 and out["state"]["strategy"]["value"] == value
+    status, out = call(client, "strategy", order="no_such_order")
+    assert status == 400 and "no_such_order" in out["error"]
+    usable = [b["name"] for b in s["backends"] if b["usable"]]
+    status, out = call(client, "backend", name=usable[-1])
+    assert status == 200 and out["state"]["domains"]["backend"] == usable[-1]
+    status, out = call(client, "backend", name="no_such_backend")
+    assert status == 400 and "no_such_backend" in out["error"]
+
+
+def test_insert_block_from_the_library(client: TestClient) -> None:
+    s = state(client)
+    if not s["blocks"]:
+        pytest.skip("examples/blocks/ has no block yet")
+    status, out = call(client, "insert_block", block=s["blocks"][0], at="2.8")
+    assert status in (200, 409), out
+    if status == 200:
+        name = out["instance"]
+        assert name in {i["name"] for i in out["state"]["instances"]}
+        status, out = call(client, "delete_instance", name=name)
+        assert status == 200 and not out["state"]["instances"]
+    status, out = call(client, "insert_block", block="../../etc/passwd", at="1")
+    assert status == 400 and "unknown block" in out["error"]
+
+
+def test_bad_requests_are_one_line_errors(client: TestClient) -> None:
+    before = state(client)
+    for op, body in [("move", {"cp": "nope", "v": 1}), ("move", {"cp": "ly1", "v": "abc"}),
+                     ("add_constraint", {"constraint": {"type": "wobble"}}),
+                     ("add_constraint", {"constraint": "x"}), ("freeze", {}),
+                     ("delete_constraint", {"id": "nope"})]:
+        status, out = call(client, op, **body)
+        assert status == 400, (op, out)
+        assert out["error"] and "\n" not in out["error"]
+    assert client.post("/api/no_such_op", json={},
+                       headers={"X-Fesinc-Token": TOKEN}).status_code == 404
+    r = client.post("/api/move", content=b"{not json",
+                    headers={"X-Fesinc-Token": TOKEN})
+    assert r.status_code == 400
+    assert same(state(client), before)
+
+
+# --- saving -------------------------------------------------------------------------------------
+
+def test_save_is_the_session_model(client: TestClient, smile: Path) -> None:
+    call(client, "move", cp="ly2", t="1.8")
+    status, out = call(client, "save")
+    assert status == 200 and not out["state"]["dirty"]
+    assert fesinc.load(smile).cp["ly2"].t == Fraction("1.8")
+
+
+def test_save_as_rules(client: TestClient, smile: Path, tmp_path: Path) -> None:
+    call(client, "move", cp="ly2", t="1.8")
+    status, out = call(client, "save_as", path="copy.json")
+    assert status == 200 and (tmp_path / "copy.json").is_file()
+    assert out["state"]["file"] == "copy.json"
+    (tmp_path / "sub").mkdir()
+    assert call(client, "save_as", path="sub/deeper.json")[0] == 200
+    for bad in ("../escape.json", "notes.txt", "missing/x.json", "  "):
+        status, out = call(client, "save_as", path=bad)
+        assert status == 400, bad
+    assert not (tmp_path.parent / "escape.json").exists()
+    status, out = call(client, "save_as", path="copy.json")
+    assert status == 409 and out["exists"]
+    assert call(client, "save_as", path="copy.json", overwrite=True)[0] == 200
+    elsewhere = tmp_path.parent / f"{tmp_path.name}-other"
+    elsewhere.mkdir()
+    target = elsewhere / "out.json"
+    status, out = call(client, "save_as", path=str(target))
+    assert status == 400 and "confirm" in out["error"] and not target.exists()
+    status, out = call(client, "save_as", path=str(target), outside_ok=True)
+    assert status == 200 and target.is_file()
+    assert fesinc.load(target).cp["ly2"].t == Fraction("1.8")
+
+
+# --- recovery -----------------------------------------------------------------------------------
+
+def test_recovery_file_follows_unsaved_changes(client: TestClient, smile: Path) -> None:
+    rec = recovery_path(smile)
+    assert rec.name == ".smile.json.fesinc-recovery.json"
+    assert not rec.exists()
+    call(client, "move", cp="ly1", v="0.5")
+    assert rec.is_file()
+    assert fesinc.load(rec).cp["ly1"].v == Fraction("0.5")
+    assert fesinc.load(smile).cp["ly1"].v == Fraction("0.6"), "the original is untouched"
+    call(client, "save")
+    assert not rec.exists()
+
+
+def test_recovery_is_offered_after_a_crash(smile: Path) -> None:
+    with client_for(Editor.open(smile)) as c:
+        call(c, "move", cp="ly1", v="0.5")
+    # the server died without saving: the next run finds the changes
+    with client_for(Editor.open(smile)) as c:
+        s = state(c)
+        assert s["recovery"] is not None and not s["dirty"]
+        status, out = call(c, "move", cp="ly1", v="0.4")
+        assert status == 423, "nothing may overwrite the recovered changes before a decision"
+        assert recovery_path(smile).is_file()
+        status, out = call(c, "restore", accept=True)
+        assert status == 200 and out["state"]["recovery"] is None and out["state"]["dirty"]
+        ly1 = next(x for x in out["state"]["cps"] if x["id"] == "ly1")
+        assert ly1["v_text"] == "0.5"
+        assert call(c, "save")[0] == 200
+    assert not recovery_path(smile).exists()
+    assert fesinc.load(smile).cp["ly1"].v == Fraction("0.5")
+
+
+def test_recovery_can_be_discarded(smile: Path) -> None:
+    with client_for(Editor.open(smile)) as c:
+        call(c, "move", cp="ly1", v="0.5")
+    with client_for(Editor.open(smile)) as c:
+        status, out = call(c, "restore", accept=False)
+        assert status == 200 and not out["state"]["dirty"]
+        ly1 = next(x for x in out["state"]["cps"] if x["id"] == "ly1")
+        assert ly1["v_text"] == "0.6"
+    assert not recovery_path(smile).exists()
+    with client_for(Editor.open(smile)) as c:
+        assert state(c)["recovery"] is None
+
+
+def test_unreadable_recovery_is_reported_not_fatal(smile: Path) -> None:
+    recovery_path(smile).write_text("{ broken", encoding="utf-8")
+    with client_for(Editor.open(smile)) as c:
+        s = state(c)
+        assert s["recovery"] is None and "cannot be read" in s["notice"]
+        assert call(c, "move", cp="ly1", v="0.5")[0] == 200
+
+
+def test_json_numbers_from_the_page_are_exact(client: TestClient) -> None:
+    status, out = call(client, "move", cp="ly1", v=0.55)
+    assert status == 200
+    ly1 = next(x for x in out["state"]["cps"] if x["id"] == "ly1")
+    assert ly1["v_text"] == "0.55"
+    assert json.loads(json.dumps(out))  # the answer is plain JSON
