@@ -21,7 +21,7 @@ from fesinc.backends.base import (
 )
 from fesinc.backends.exact import ExactBackend
 from fesinc.backends.interval import IntervalBackend
-from fesinc.errors import BackendUnavailableError
+from fesinc.errors import BackendUnavailableError, UnsupportedConstraintError
 from fesinc.model import CONSTRAINT_TYPES
 from fesinc.model.linear import LinearSystem
 from fesinc.testing.conformance import CASES, case, judge, skip_reason
@@ -44,7 +44,11 @@ def test_case(case_name: str, backend_name: str) -> None:
     why = skip_reason(backend, c)
     if why is not None:
         pytest.skip(why)
-    assert judge(c, backend) == []
+    try:
+        problems = judge(c, backend)
+    except UnsupportedConstraintError as exc:  # a typed refusal the capabilities cannot express
+        pytest.skip(str(exc))
+    assert problems == []
 
 
 def test_every_registered_backend_is_exercised() -> None:
@@ -54,8 +58,16 @@ def test_every_registered_backend_is_exercised() -> None:
         if not reg.availability().ok:
             continue
         backend = backends.get(name)
-        taken = [c.name for c in CASES if skip_reason(backend, c) is None]
+        taken = [c for c in CASES if skip_reason(backend, c) is None]
         assert taken, f"backend {name} takes no conformance case"
+        for c in taken:  # and it really answers at least one of them
+            try:
+                backend.domains(c.system, c.fixed)
+            except UnsupportedConstraintError:
+                continue
+            break
+        else:
+            raise AssertionError(f"backend {name} refuses every conformance case")
 
 
 def test_every_constraint_type_has_a_case() -> None:
