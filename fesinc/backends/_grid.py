@@ -13,7 +13,7 @@ from fractions import Fraction
 
 from fesinc.model.linear import LinearSystem
 
-BIG = 10**12  # integer units standing for an infinite end
+BIG = 10**9  # grid units standing for an infinite end (10^6 s at 1 ms ticks)
 
 
 def frac_gcd(a: Fraction, b: Fraction) -> Fraction:

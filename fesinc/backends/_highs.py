@@ -140,7 +140,8 @@ def propagate(low: Lowered, rounds: int = 40) -> tuple[Floats, Floats]:
         np.maximum.at(nlo, j, new_lo)
         np.minimum.at(nhi, j, new_hi)
         scale = np.maximum(1.0, np.abs(np.where(np.isfinite(nlo), nlo, 0.0)))
-        changed = (nlo - lo > 1e-12 * scale) | (hi - nhi > 1e-12 * scale)
+        with np.errstate(invalid="ignore"):  # inf - inf: an end that stays infinite
+            changed = (nlo - lo > 1e-12 * scale) | (hi - nhi > 1e-12 * scale)
         lo, hi = nlo, nhi
         if not np.any(changed) or np.any(lo > hi + FEASIBILITY_TOLERANCE):
             break

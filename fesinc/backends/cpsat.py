@@ -187,11 +187,12 @@ class _Lattice:
         from ortools.sat.python import cp_model
 
         status = solver.solve(m)
+        self.last_status = solver.status_name(status)
         if status == cp_model.OPTIMAL or status == cp_model.FEASIBLE:
             return "optimal" if status == cp_model.OPTIMAL else "feasible"
         if status == cp_model.INFEASIBLE:
             return "infeasible"
-        raise BackendFailedError(f"backend 'cpsat': CP-SAT stopped with {solver.status_name()} "
+        raise BackendFailedError(f"backend 'cpsat': CP-SAT stopped with {self.last_status} "
                                  f"(max_time={self.backend.max_time} s); try the 'lp' backend")
 
     def _lp_hint(self) -> None:
@@ -343,6 +344,9 @@ class _Lattice:
                                     2**62 if row.hi is None else row.hi,
                                     ).only_enforce_if(lit[row.origin])
         solver = self._solver()
+        # enforced rows join the LP relaxation only at level 2; without it, refuting a
+        # subset creeps through the wide boxes one grid unit at a time
+        solver.parameters.linearization_level = 2
 
         def infeasible(subset: list[str]) -> list[str] | None:
             m.clear_assumptions()

@@ -21,6 +21,7 @@ Limits
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping, Sequence
 from fractions import Fraction
 from typing import Any, ClassVar
@@ -47,12 +48,19 @@ MAX_POINTS = 401
 
 
 def auto_step(system: LinearSystem, fixed: Mapping[str, Fraction]) -> Fraction:
-    """The largest step dividing every constant of the bound/difference rows and ``fixed``."""
+    """A grid step that holds the vertices of typical small models.
+
+    The largest rational dividing every finite row constant (over the row's first
+    coefficient) and every fixed value, divided by the lcm of the denominators
+    of the ratio and general rows' coefficients (a ratio of 1/3 puts vertices
+    on thirds). On bound/difference rows every vertex is then a grid point.
+    """
     step: Fraction | None = None
+    den = 1
     for row in system.rows:
-        if row.shape is Shape.LINEAR:
-            continue
         c = abs(row.terms[0][1]) if row.terms else Fraction(1)
+        if row.shape is Shape.LINEAR:
+            den = math.lcm(den, *(k.denominator for _, k in row.terms))
         for end in (row.lo, row.hi):
             if end is not None and end != 0:
                 v = abs(end / c)
@@ -60,7 +68,7 @@ def auto_step(system: LinearSystem, fixed: Mapping[str, Fraction]) -> Fraction:
     for v in fixed.values():
         if v != 0:
             step = abs(v) if step is None else frac_gcd(step, abs(v))
-    return step if step is not None else Fraction(1)
+    return (step if step is not None else Fraction(1)) / den
 
 
 @register("finite", default_rank=40)

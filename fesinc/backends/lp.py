@@ -281,8 +281,9 @@ def _solve_blocks(model: _Model, cols: Ints, comp: Ints, lo_res: Floats, hi_res:
     inner_lo = np.full(m, INF)
     inner_hi = np.full(m, -INF)
     res_lo, res_hi = olo.copy(), ohi.copy()
-    close_lo = olo + _CLOSE * np.maximum(1.0, np.abs(olo))
-    close_hi = ohi - _CLOSE * np.maximum(1.0, np.abs(ohi))
+    with np.errstate(invalid="ignore"):  # infinite ends stay open: they get their own LP
+        close_lo = olo + _CLOSE * np.maximum(1.0, np.abs(olo))
+        close_hi = ohi - _CLOSE * np.maximum(1.0, np.abs(ohi))
     state = _Run(model, cols)
     x = state.start(np.arange(m))
     if x is None:
@@ -411,8 +412,9 @@ def _repair(system: LinearSystem, snapped: dict[str, Fraction]) -> dict[str, Fra
     tight: list[tuple[dict[int, Fraction], Fraction]] = []
     for row in system.rows:
         act = row.value(x)
+        near = 1000 * TOLERANCE * max(1, sum(abs(c) for _, c in row.terms))  # snapping error
         for end in (row.lo, row.hi):
-            if end is not None and abs(act - end) <= 1000 * TOLERANCE:
+            if end is not None and abs(act - end) <= near:
                 tight.append((dict(row.terms), end))
                 break
     unknowns = sorted({i for terms, _ in tight for i in terms})
