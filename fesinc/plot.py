@@ -80,15 +80,10 @@ def _label_places(cps: Sequence[ControlPoint], duration: float,
     return out
 
 
-def _bar(ax: Any, xs: list[float], ys: list[float], cap: str, finite: tuple[bool, bool],
-         lw: float) -> None:
-    """One domain bar with a cap at each finite end, so that where one CP's bar stops is
-    visible even where bars of neighbouring CPs overlap."""
-    ax.plot(xs, ys, color=DOMAIN, lw=lw, alpha=0.5, solid_capstyle="butt", zorder=2)
-    ends = [(x, y) for (x, y), keep in zip(zip(xs, ys, strict=True), finite, strict=True) if keep]
-    if ends:
-        ax.plot([e[0] for e in ends], [e[1] for e in ends], lw=0, marker=cap, ms=7, mew=1.2,
-                color=DOMAIN, zorder=2)
+_PANEL = 1.55  # inches per parameter panel
+_TOP, _BOTTOM, _GAP = 0.42, 0.85, 0.16  # inches: title; time axis + legend; between panels
+_BAR_LW = 2.6
+_DENSE = 45  # more CPs than this in one panel: labels without their white boxes (speed)
 
 
 def figure(model: Model, domains: Domains | None = None,
@@ -98,6 +93,8 @@ def figure(model: Model, domains: Domains | None = None,
 
     ``parameters`` chooses and orders the panels (default: every parameter);
     ``domains=None`` draws the curves alone (an inconsistent model has no domains).
+    Artists are batched per panel (one collection for the time bars, one for the value
+    bars, one line per marker kind), so a 1000-CP scene draws in seconds.
     """
     from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
@@ -107,85 +104,19 @@ def figure(model: Model, domains: Domains | None = None,
         if name not in model.parameter:
             raise FormatError(f"unknown parameter '{name}'", path="parameters")
     n = max(len(names), 1)
-    panel = 1.55
-    fig = Figure(figsize=(width, 0.95 + panel * n), layout="constrained")
+    height = _TOP + _BOTTOM + _PANEL * n
+    fig = Figure(figsize=(width, height))
+    fig.subplots_adjust(left=0.045, right=0.99, top=1 - _TOP / height,
+                        bottom=_BOTTOM / height, hspace=_GAP / (_PANEL - _GAP))
     axes = fig.subplots(n, 1, sharex=True, squeeze=False)[:, 0]
-    duration = float(model.duration)
-    margin = duration * 0.01
-    frozen = model.frozen_variables
-    bounds = domains.bounds if domains is not None else {}
-    bar_lw = 2.6
-    seconds_per_point = (duration + 2 * margin) / (width * 72 * 0.92)
-
     for ax, name in zip(axes, names, strict=False):
-        p = model.parameter[name]
-        lo, hi = float(p.lo), float(p.hi)
-        pad = (hi - lo) * 0.09 or 0.5
-        ax.set_ylim(lo - pad, hi + pad)
-        ax.set_xlim(-margin, duration + margin)
-        ax.axhspan(lo - pad, lo, color="#f4f4f4", zorder=0, lw=0)
-        ax.axhspan(hi, hi + pad, color="#f4f4f4", zorder=0, lw=0)
-        ax.axhline(float(p.neutral), color=NEUTRAL, lw=0.8, ls=(0, (2, 3)), zorder=1)
-        ax.set_yticks(sorted({lo, float(p.neutral), hi}))
-        ax.tick_params(axis="both", labelsize=7, length=2.5)
-        ax.grid(axis="x", color="#ececec", lw=0.6, zorder=0)
-        ax.set_axisbelow(True)
-        for side in ("top", "right"):
-            ax.spines[side].set_visible(False)
-        ax.text(0.004, 0.97, name, transform=ax.transAxes, ha="left", va="top", fontsize=8.5,
-                fontweight="bold", zorder=6,
-                bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": "none", "alpha": 0.85})
-
-        cps = model.cps_by_parameter.get(name, ())
-        for inst in model.instances:
-            mine = [model.cp[c] for c in inst.control_points if model.cp[c].parameter == name]
-            if mine:
-                a, b = min(float(c.t) for c in mine), max(float(c.t) for c in mine)
-                ax.axvspan(a, b, color=INSTANCE, zorder=0, lw=0)
-                ax.text((a + b) / 2, lo - pad / 2, inst.name, ha="center", va="center",
-                        fontsize=5.5, color="#7a6f4c", zorder=1)
-        if not cps:
-            ax.plot([0, duration], [float(p.neutral)] * 2, color=HELD, lw=1, ls=":")
-            continue
-        ts = [float(c.t) for c in cps]
-        vs = [float(c.v) for c in cps]
-        # held ends (the curve is flat outside its CPs)
-        ax.plot([0, ts[0]], [vs[0], vs[0]], color=HELD, lw=1, ls=":", zorder=2)
-        ax.plot([ts[-1], duration], [vs[-1], vs[-1]], color=HELD, lw=1, ls=":", zorder=2)
-        ax.plot(ts, vs, color=CURVE, lw=1.3, zorder=3, solid_joinstyle="round")
-
-        for c, (dx, dy, ha, va) in zip(cps, _label_places(cps, duration), strict=True):
-            t, v = float(c.t), float(c.v)
-            ft, fv = f"{c.id}.t" in frozen, f"{c.id}.v" in frozen
-            partly = ft != fv
-            label = f"{c.id} ({'time' if ft else 'value'} frozen)" if partly else c.id
-            reach = len(label) * 3.1 * seconds_per_point  # the label's width in seconds
-            if ha == "right" and t - reach < -margin:
-                dx, ha = 3.0, "left"
-            elif ha == "left" and t + reach > duration + margin:
-                dx, ha = -3.0, "right"
-            if bounds:
-                tlo, thi = bounds[f"{c.id}.t"]
-                vlo, vhi = bounds[f"{c.id}.v"]
-                x0, x1 = _f(tlo, -margin), _f(thi, duration + margin)
-                y0, y1 = _f(vlo, lo - pad), _f(vhi, hi + pad)
-                if x1 > x0:
-                    _bar(ax, [x0, x1], [v, v], "|", (tlo is not None, thi is not None), bar_lw)
-                if y1 > y0:
-                    _bar(ax, [t, t], [y0, y1], "_", (vlo is not None, vhi is not None), bar_lw)
-            ax.plot([t], [v], marker="s" if ft and fv else "o", ms=6.5 if ft and fv else 4.8,
-                    color=FROZEN if ft or fv else POINT, mec="white", mew=0.7, zorder=5)
-            ax.annotate(label, (t, v), xytext=(dx, dy), textcoords="offset points", ha=ha,
-                        va=va, fontsize=5.5, color=FROZEN if ft or fv else "#404040", zorder=6,
-                        bbox={"boxstyle": "square,pad=0.05", "fc": "white", "ec": "none",
-                              "alpha": 0.6})
-
+        _panel(ax, model, name, domains, width)
     axes[-1].set_xlabel("time (s)", fontsize=8)
     handles = [
         Line2D([], [], color=CURVE, lw=1.3, marker="o", ms=4.6, mec="white",
                label="curve through its control points"),
         Line2D([], [], color=HELD, lw=1, ls=":", label="held before the first / after the last"),
-        Line2D([], [], color=DOMAIN, lw=bar_lw, alpha=0.5, label="time domain (—) and value "
+        Line2D([], [], color=DOMAIN, lw=_BAR_LW, alpha=0.5, label="time domain (—) and value "
                "domain (|) of each CP"),
         Line2D([], [], color=FROZEN, lw=0, marker="s", ms=6.5, mec="white",
                label="frozen CP (time and value)"),
@@ -194,10 +125,104 @@ def figure(model: Model, domains: Domains | None = None,
     ]
     if domains is None:
         handles.pop(2)
-    fig.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=7, frameon=False)
-    fig.suptitle(title if title is not None else title_for(model, domains), fontsize=10,
-                 x=0.01, ha="left")
+    fig.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, 0.0), ncol=3,
+               fontsize=7, frameon=False)
+    fig.text(0.01, 1 - 0.12 / height, title if title is not None else title_for(model, domains),
+             fontsize=10, ha="left", va="top")
     return fig
+
+
+def _panel(ax: Any, model: Model, name: str, domains: Domains | None, width: float) -> None:
+    """One parameter's panel: range, instances, curve, domain bars, points, labels."""
+    from matplotlib.collections import LineCollection
+
+    p = model.parameter[name]
+    duration = float(model.duration)
+    margin = duration * 0.01
+    lo, hi = float(p.lo), float(p.hi)
+    pad = (hi - lo) * 0.09 or 0.5
+    ax.set_ylim(lo - pad, hi + pad)
+    ax.set_xlim(-margin, duration + margin)
+    ax.axhspan(lo - pad, lo, color="#f4f4f4", zorder=0, lw=0)
+    ax.axhspan(hi, hi + pad, color="#f4f4f4", zorder=0, lw=0)
+    ax.axhline(float(p.neutral), color=NEUTRAL, lw=0.8, ls=(0, (2, 3)), zorder=1)
+    ax.set_yticks(sorted({lo, float(p.neutral), hi}))
+    ax.tick_params(axis="both", labelsize=7, length=2.5)
+    ax.grid(axis="x", color="#ececec", lw=0.6, zorder=0)
+    ax.set_axisbelow(True)
+    for side in ("top", "right"):
+        ax.spines[side].set_visible(False)
+    ax.text(0.004, 0.97, name, transform=ax.transAxes, ha="left", va="top", fontsize=8.5,
+            fontweight="bold", zorder=6,
+            bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": "none", "alpha": 0.85})
+
+    cps = model.cps_by_parameter.get(name, ())
+    for inst in model.instances:
+        mine = [model.cp[c] for c in inst.control_points if model.cp[c].parameter == name]
+        if mine:
+            a, b = min(float(c.t) for c in mine), max(float(c.t) for c in mine)
+            ax.axvspan(a, b, color=INSTANCE, zorder=0, lw=0)
+            ax.text((a + b) / 2, lo - pad / 2, inst.name, ha="center", va="center",
+                    fontsize=5.5, color="#7a6f4c", zorder=1)
+    if not cps:
+        ax.plot([0, duration], [float(p.neutral)] * 2, color=HELD, lw=1, ls=":")
+        return
+    ts = [float(c.t) for c in cps]
+    vs = [float(c.v) for c in cps]
+    # held ends (the curve is flat outside its CPs)
+    ax.plot([0, ts[0]], [vs[0], vs[0]], color=HELD, lw=1, ls=":", zorder=2)
+    ax.plot([ts[-1], duration], [vs[-1], vs[-1]], color=HELD, lw=1, ls=":", zorder=2)
+    ax.plot(ts, vs, color=CURVE, lw=1.3, zorder=3, solid_joinstyle="round")
+
+    frozen = model.frozen_variables
+    bounds = domains.bounds if domains is not None else {}
+    tbars: list[list[tuple[float, float]]] = []
+    vbars: list[list[tuple[float, float]]] = []
+    tcaps: list[tuple[float, float]] = []
+    vcaps: list[tuple[float, float]] = []
+    points: dict[str, list[tuple[float, float]]] = {"free": [], "frozen": [], "partly": []}
+    boxed = len(cps) <= _DENSE
+    seconds_per_point = (duration + 2 * margin) / (width * 72 * 0.92)
+    for c, (dx, dy, ha, va) in zip(cps, _label_places(cps, duration), strict=True):
+        t, v = float(c.t), float(c.v)
+        ft, fv = f"{c.id}.t" in frozen, f"{c.id}.v" in frozen
+        if bounds:
+            tlo, thi = bounds[f"{c.id}.t"]
+            vlo, vhi = bounds[f"{c.id}.v"]
+            x0, x1 = _f(tlo, -margin), _f(thi, duration + margin)
+            y0, y1 = _f(vlo, lo - pad), _f(vhi, hi + pad)
+            if x1 > x0:
+                tbars.append([(x0, v), (x1, v)])
+                tcaps += [(x, v) for x, end in ((x0, tlo), (x1, thi)) if end is not None]
+            if y1 > y0:
+                vbars.append([(t, y0), (t, y1)])
+                vcaps += [(t, y) for y, end in ((y0, vlo), (y1, vhi)) if end is not None]
+        points["frozen" if ft and fv else "partly" if ft or fv else "free"].append((t, v))
+        label = f"{c.id} ({'time' if ft else 'value'} frozen)" if ft != fv else c.id
+        reach = len(label) * 3.1 * seconds_per_point  # the label's width in seconds
+        if ha == "right" and t - reach < -margin:
+            dx, ha = 3.0, "left"
+        elif ha == "left" and t + reach > duration + margin:
+            dx, ha = -3.0, "right"
+        ax.annotate(label, (t, v), xytext=(dx, dy), textcoords="offset points", ha=ha, va=va,
+                    fontsize=5.5, color=FROZEN if ft or fv else "#404040", zorder=6,
+                    bbox={"boxstyle": "square,pad=0.05", "fc": "white", "ec": "none",
+                          "alpha": 0.6} if boxed else None)
+    for segs, caps, cap, gid in ((tbars, tcaps, "|", "time domains"),
+                                 (vbars, vcaps, "_", "value domains")):
+        if segs:
+            ax.add_collection(LineCollection(segs, colors=DOMAIN, linewidths=_BAR_LW,
+                                             alpha=0.5, capstyle="butt", zorder=2, gid=gid),
+                              autolim=False)
+        if caps:
+            ax.plot([x for x, _ in caps], [y for _, y in caps], lw=0, marker=cap, ms=7,
+                    mew=1.2, color=DOMAIN, zorder=2, gid=f"{gid} ends")
+    for kind, marker, ms, color in (("free", "o", 4.8, POINT), ("partly", "o", 4.8, FROZEN),
+                                    ("frozen", "s", 6.5, FROZEN)):
+        if points[kind]:
+            ax.plot([x for x, _ in points[kind]], [y for _, y in points[kind]], lw=0,
+                    marker=marker, ms=ms, color=color, mec="white", mew=0.7, zorder=5,
+                    gid=f"{kind} points")
 
 
 def title_for(model: Model, domains: Domains | None) -> str:

@@ -72,31 +72,45 @@ def test_curve_goes_through_the_cps_in_time_order() -> None:
     assert ([0.0, 0.5], [0.0, 0.0]) in held and ([1.0, 2.0], [0.5, 0.5]) in held
 
 
+def bars(ax: Any, gid: str) -> list[tuple[list[float], list[float]]]:
+    """The domain bars of one panel as (xs, ys) pairs."""
+    out = []
+    for coll in ax.collections:
+        if coll.get_gid() == gid:
+            for seg in coll.get_segments():
+                out.append(([float(x) for x in seg[:, 0]], [float(y) for y in seg[:, 1]]))
+    return out
+
+
 def test_domain_bars_span_the_domains_and_skip_points() -> None:
     model, d = model_and_domains()
     jaw, brow = plot.figure(model, d).axes
-    drawn = [(xs, ys) for xs, ys, ln in lines(jaw) if ln.get_color() == plot.DOMAIN
-             and ln.get_linewidth() > 1]
-    assert ([0.0, 1.75], [0.0, 0.0]) in drawn  # a's time domain, at its value
-    assert ([0.5, 0.5], [0.0, 0.8]) in drawn  # a's value domain, at its time
-    assert ([1.0, 1.0], [0.2, 1.0]) in drawn  # b's value domain
-    assert not any(ys == [0.5, 0.5] and xs[0] != xs[1] for xs, ys in drawn)  # b.t is frozen
-    brow_bars = [(xs, ys) for xs, ys, ln in lines(brow) if ln.get_color() == plot.DOMAIN
-                 and ln.get_linewidth() > 1]
-    # d's time domain has an infinite upper end: drawn to the edge of the axis
+    times, values = bars(jaw, "time domains"), bars(jaw, "value domains")
+    assert ([0.0, 1.75], [0.0, 0.0]) in times  # a's time domain, at its value
+    assert ([0.5, 0.5], [0.0, 0.8]) in values  # a's value domain, at its time
+    assert ([1.0, 1.0], [0.2, 1.0]) in values  # b's value domain
+    assert len(times) == 1  # b.t is frozen: its domain is a point, no bar
+    # d's time domain has an infinite upper end: drawn to the edge of the axis, no end cap
     edge = brow.get_xlim()[1]
-    assert any(ys == [-0.5, -0.5] and xs[0] == 0.5 and xs[1] >= 2.0 and xs[1] <= edge
-               for xs, ys in brow_bars)
-    assert len(brow_bars) == 1  # c is frozen, d.v is frozen
+    assert bars(brow, "time domains") == [([0.5, edge], [-0.5, -0.5])]
+    assert bars(brow, "value domains") == []  # c is frozen, d.v is frozen
+    ends = [ln for _, _, ln in lines(brow) if ln.get_gid() == "time domains ends"]
+    assert [list(map(float, ln.get_xdata())) for ln in ends] == [[0.5]]
 
 
 def test_freezes_are_marked() -> None:
     model, d = model_and_domains()
     fig = plot.figure(model, d)
-    squares = [ln for ax in fig.axes for _, _, ln in lines(ax)
-               if ln.get_marker() == "s" and ln.get_color() == plot.FROZEN]
-    assert [(float(ln.get_xdata()[0]), float(ln.get_ydata()[0])) for ln in squares] == [
-        (0.5, 0.2)]  # c, frozen whole
+
+    def points(kind: str) -> list[tuple[float, float]]:
+        return [(x, y) for ax in fig.axes for xs, ys, ln in lines(ax)
+                if ln.get_gid() == f"{kind} points" for x, y in zip(xs, ys, strict=True)]
+
+    assert points("frozen") == [(0.5, 0.2)]  # c, frozen whole: a blue square
+    assert sorted(points("partly")) == [(1.0, 0.5), (1.5, -0.5)]  # b.t and d.v
+    assert points("free") == [(0.5, 0.0)]  # a
+    squares = [ln for ax in fig.axes for _, _, ln in lines(ax) if ln.get_gid() == "frozen points"]
+    assert squares[0].get_marker() == "s" and squares[0].get_color() == plot.FROZEN
     labels = {t.get_text(): t.get_color() for ax in fig.axes for t in ax.texts}
     assert labels["b (time frozen)"] == plot.FROZEN
     assert labels["d (value frozen)"] == plot.FROZEN
@@ -108,9 +122,9 @@ def test_without_domains_only_the_curves() -> None:
     model, _ = model_and_domains()
     fig = plot.figure(model, None)
     for ax in fig.axes:
+        assert not ax.collections
         assert not [ln for ln in ax.get_lines() if ln.get_color() == plot.DOMAIN]
-    assert "no domains" in fig.texts[0].get_text() or "inconsistent" in str(
-        [t.get_text() for t in fig.texts])
+    assert any("no domains" in t.get_text() for t in fig.texts)
 
 
 def test_title_says_where_the_domains_come_from() -> None:
