@@ -223,6 +223,15 @@ def run(h: Any) -> str:
     h.run()
     status = h.getModelStatus()
     ms = highspy.HighsModelStatus
+    if status not in (ms.kOptimal, ms.kInfeasible, ms.kUnbounded, ms.kUnboundedOrInfeasible):
+        # the warm-started primal simplex can stop short on degenerate models: solve afresh
+        # with the dual simplex, then go back to the caller's strategy
+        _, strategy = h.getOptionValue("simplex_strategy")
+        h.clearSolver()
+        h.setOptionValue("simplex_strategy", 1)
+        h.run()
+        h.setOptionValue("simplex_strategy", strategy)
+        status = h.getModelStatus()
     if status == ms.kOptimal:
         return "optimal"
     if status == ms.kInfeasible:
