@@ -226,8 +226,9 @@ def test_screenshots_of_the_scene(browser: Any, tmp_path: Path) -> None:
     run = Running(browser, scene, width=1600, height=960)
     page = run.page
     try:
-        page.evaluate("window.fesincEditor.setPlayhead(0.96)")
-        page.locator("#cp-s1_ly1").click()
+        page.evaluate("window.fesincEditor.zoomTo(-0.05, 5.2)")
+        page.evaluate("window.fesincEditor.setPlayhead(1.2)")
+        page.locator("#cp-s1_ly2").click()
         page.mouse.move(5, 5)
         page.screenshot(path=str(out / "editor.png"))
         # a refused constraint, as the animator sees it
@@ -246,3 +247,40 @@ def test_screenshots_of_the_scene(browser: Any, tmp_path: Path) -> None:
         assert run.errors == []
     finally:
         run.close()
+
+
+def test_closing_with_unsaved_changes_asks_first(run: Running) -> None:
+    page = run.page
+    run.do(lambda: page.locator("#cp-ly2").click(modifiers=["Alt"]))  # a change: freeze
+    assert run.state()["dirty"]
+    asked: list[str] = []
+
+    def on_dialog(dialog: Any) -> None:
+        asked.append(dialog.type)
+        dialog.dismiss()  # stay on the page
+
+    page.on("dialog", on_dialog)
+    page.close(run_before_unload=True)
+    page.wait_for_timeout(300)
+    assert asked == ["beforeunload"]
+
+
+def test_recovered_changes_are_offered_in_the_page(browser: Any, smile: Path) -> None:
+    first = Running(browser, smile)
+    try:
+        first.do(lambda: first.page.locator("#cp-ly2").click(modifiers=["Alt"]))
+    finally:
+        first.close()  # the editor "crashes": nothing saved
+    assert recovery_path(smile).is_file()
+    second = Running(browser, smile)
+    try:
+        page = second.page
+        page.wait_for_selector("#modal:not([hidden])")
+        assert "Restore" in page.locator("#modal").inner_text()
+        second.do(lambda: page.click("#modal-buttons button:text('Restore')"))
+        st = second.state()
+        assert st["dirty"] and st["recovery"] is None
+        assert next(c for c in st["cps"] if c["id"] == "ly2")["frozen_t"]
+        assert second.errors == []
+    finally:
+        second.close()

@@ -408,7 +408,8 @@
       const c = cpById.get(cpId);
       drag = { id: cpId, x0: p.x, y0: p.y, ox: tx(c.t) - p.x, oy: vy(c.parameter, c.v) - p.y,
         t: c.t, v: c.v, tText: c.t_text, vText: c.v_text,
-        moved: false, alt: ev.altKey, limitT: null, limitV: null };
+        moved: false, alt: ev.altKey, limitT: null, limitV: null, was: selected };
+      if (!ev.altKey) selected = cpId;  // its domain bars light up while it is dragged
       $("score").setPointerCapture(ev.pointerId);
       return;
     }
@@ -465,6 +466,7 @@
     if (!d.moved) {
       drag = null;
       if (d.alt || ev.altKey) { toggleFreeze(d.id, ""); return; }
+      selected = d.was;  // pick() decides (it also fills the add-constraint form)
       pick(d.id);
       return;
     }
@@ -1053,8 +1055,10 @@
     $("undo").onclick = undo; $("redo").onclick = redo;
     $("save").onclick = save; $("save-as").onclick = saveAs;
     $("play").onclick = togglePlay;
-    $("zoom-in").onclick = () => zoomAt(1 / 1.5, (view.t0 + view.t1) / 2);
-    $("zoom-out").onclick = () => zoomAt(1.5, (view.t0 + view.t1) / 2);
+    // the buttons zoom around the playhead (when it is in view), like an animation editor
+    const pivot = () => (playhead >= view.t0 && playhead <= view.t1 ? playhead : (view.t0 + view.t1) / 2);
+    $("zoom-in").onclick = () => zoomAt(1 / 1.5, pivot());
+    $("zoom-out").onclick = () => zoomAt(1.5, pivot());
     $("zoom-fit").onclick = () => { fit(); render(); };
     $("all-domains").onchange = render;
     $("only-selected").onchange = constraintList;
@@ -1092,7 +1096,8 @@
     });
   }
 
-  window.fesincEditor = { state: () => S, idle: () => queue, select: pick, setPlayhead, view };
+  window.fesincEditor = { state: () => S, idle: () => queue, select: pick, setPlayhead,
+    zoomTo: (t0, t1) => { view.t0 = t0; view.t1 = t1; clampView(); render(); } };
   wire();
   if (!TOKEN) status("no token in the address: open the URL that 'fesinc edit' printed", "error");
   api("state");
