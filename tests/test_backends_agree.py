@@ -1,0 +1,128 @@
+"""Property tests on random small models: lp, cpsat and finite against the exact oracle.
+
+- ``lp`` domains equal ``exact``'s within the stated tolerance (and status);
+- ``cpsat`` and ``finite`` lattice ends lie inside the exact interval, within one
+  grid step of it;
+- every backend agrees on feasibility (``finite`` where its grid fits);
+- every conflict is infeasible and irreducible when re-checked by ``exact``.
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from fesinc.backends.base import Backend, Domains, Status
+from fesinc.backends.cpsat import CpSatBackend
+from fesinc.backends.exact import ExactBackend, is_feasible
+from fesinc.backends.finite import FiniteBackend
+from fesinc.backends.lp import LpBackend
+from fesinc.errors import UnsupportedConstraintError
+from fesinc.model.animation import Model
+from fesinc.model.linear import LinearSystem, evaluate
+from fesinc.testing.strategies_hypothesis import small_models
+
+EXACT = ExactBackend()
+LP = LpBackend()
+CPSAT = CpSatBackend()
+FINITE = FiniteBackend()
+
+
+def _irreducible(system: LinearSystem, conflict: tuple[str, ...]) -> None:
+    assert conflict, "an explaining backend gave no conflict"
+    assert not is_feasible(system.only(conflict)), f"{conflict} is feasible"
+    for o in conflict:
+        rest = [x for x in conflict if x != o]
+        assert is_feasible(system.only(rest)), f"{conflict} is still infeasible without {o}"
+
+
+def _inside_within_a_step(lat: Domains, exact: Domains) -> None:
+    assert lat.grid is not None
+    for name, (elo, ehi) in exact.bounds.items():
+        llo, lhi = lat[name]
+        step = lat.grid[name]
+        if elo is None:
+            assert llo is None
+        else:
+            assert llo is not None and elo <= llo <= elo + step, (name, llo, elo, step)
+        if ehi is None:
+            assert lhi is None
+        else:
+            assert lhi is not None and ehi - step <= lhi <= ehi, (name, lhi, ehi, step)
+
+
+@given(small_models())
+def test_lp_equals_exact(model: Model) -> None:
+    system = model.system
+    exact, got = EXACT.domains(system), LP.domains(system)
+    assert got.status is exact.status
+    if exact.feasible:
+        tol = LP.capabilities.tolerance
+        for name, (elo, ehi) in exact.bounds.items():
+            glo, ghi = got[name]
+            for g, e in ((glo, elo), (ghi, ehi)):
+                assert (g is None) == (e is None)
+                if g is not None and e is not None:
+                    assert abs(g - e) <= tol, (name, g, e)
+    else:
+        _irreducible(system, got.conflict)
+
+
+@settings(max_examples=25)
+@given(small_models())
+def test_cpsat_lies_within_one_grid_step_inside_exact(model: Model) -> None:
+    system = model.system
+    exact, lat = EXACT.domains(system), CPSAT.domains(system)
+    assert lat.status is exact.status
+    if exact.feasible:
+        _inside_within_a_step(lat, exact)
+    else:
+        _irreducible(system, lat.conflict)
+
+
+def _fixing(model: Model, data: st.DataObject) -> dict[str, Fraction]:
+    """Fix a few variables at their current values (the strategy engine's use)."""
+    values = model.assignment()
+    names = data.draw(st.lists(st.sampled_from(sorted(values)), max_size=2, unique=True))
+    return {n: values[n] for n in names}
+
+
+def _feasible(backend: Backend, system: LinearSystem,
+              fixed: dict[str, Fraction]) -> bool | None:
+    try:
+        result = backend.feasible(system, fixed)
+    except UnsupportedConstraintError:
+        return None
+    full = system.with_fixed(fixed)
+    if result.feasible:
+        assert result.witness is not None and evaluate(full, result.witness) == []
+    elif backend.capabilities.irreducible:
+        _irreducible(full, result.conflict)
+    return result.status is Status.FEASIBLE
+
+
+@settings(max_examples=30)
+@given(small_models(), st.data())
+def test_backends_agree_on_feasibility(model: Model, data: st.DataObject) -> None:
+    system = model.system
+    fixed = _fixing(model, data)
+    truth = _feasible(EXACT, system, fixed)
+    for backend in (LP, CPSAT, FINITE):
+        answer = _feasible(backend, system, fixed)
+        assert answer is None or answer == truth, backend.name
+
+
+@settings(max_examples=15)
+@given(small_models(max_cps=3, max_constraints=3))
+def test_finite_lies_within_one_grid_step_inside_exact(model: Model) -> None:
+    system = model.system
+    try:
+        lat = FINITE.domains(system)
+    except UnsupportedConstraintError:
+        return
+    exact = EXACT.domains(system)
+    assert lat.status is exact.status
+    if exact.feasible:
+        _inside_within_a_step(lat, exact)
