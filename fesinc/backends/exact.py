@@ -21,13 +21,14 @@ variables need no optimisation of their own.
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
+from dataclasses import replace
 from fractions import Fraction
 from typing import ClassVar
 
 from fesinc.backends.base import NO_FIXED, Capabilities, DomainKind, Domains, Result, Status
 from fesinc.backends.registry import register
 from fesinc.errors import BackendFailedError
-from fesinc.model.linear import LinearSystem, Violation, evaluate
+from fesinc.model.linear import LinearSystem, Row, Violation, evaluate
 
 __all__ = ["ExactBackend", "Simplex", "check", "irreducible_conflict", "is_feasible"]
 
@@ -230,6 +231,46 @@ class Simplex:
                 self._pivot(leave, j)
 
 
+def _components(system: LinearSystem) -> list[LinearSystem]:
+    """``system`` split into independent subsystems (variables renumbered per part).
+
+    Rows without terms go with the first part (they constrain nothing but can
+    still be violated); a variable in no row is a part of its own.
+    """
+    parent = list(range(len(system.variables)))
+
+    def root(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for row in system.rows:
+        if len(row.terms) > 1:
+            first = root(row.terms[0][0])
+            for j, _ in row.terms[1:]:
+                parent[root(j)] = first
+    members: dict[int, list[int]] = {}
+    for i in range(len(system.variables)):
+        members.setdefault(root(i), []).append(i)
+    groups = list(members.values())
+    if len(groups) <= 1:
+        return [system]
+    where = {}
+    for g, idx in enumerate(groups):
+        for k, i in enumerate(idx):
+            where[i] = (g, k)
+    rows: list[list[Row]] = [[] for _ in groups]
+    for row in system.rows:
+        if not row.terms:
+            rows[0].append(row)
+            continue
+        g = where[row.terms[0][0]][0]
+        rows[g].append(replace(row, terms=tuple((where[i][1], c) for i, c in row.terms)))
+    return [LinearSystem(tuple(system.variables[i] for i in idx), tuple(rs))
+            for idx, rs in zip(groups, rows, strict=True)]
+
+
 def _solve(system: LinearSystem) -> Simplex:
     """A simplex with a feasible assignment, or raises :class:`_Conflict`."""
     s = Simplex(system)
@@ -304,11 +345,23 @@ class ExactBackend:
 
     def domains(self, system: LinearSystem, fixed: Mapping[str, Fraction] = NO_FIXED) -> Domains:
         full = system.with_fixed(fixed) if fixed else system
-        try:
-            s = _solve(full)
-        except _Conflict as c:
-            return Domains(Status.INFEASIBLE, self.name, DomainKind.EXACT,
-                           conflict=self._conflict(full, c.origins))
+        bounds: dict[str, tuple[Fraction | None, Fraction | None]] = {}
+        self.last_optimisations = 0
+        # independent components (no row links them) are projected separately: smaller
+        # tableaux, and a witness is absorbed only where it says something
+        for part in _components(full):
+            try:
+                s = _solve(part)
+            except _Conflict as c:
+                return Domains(Status.INFEASIBLE, self.name, DomainKind.EXACT,
+                               conflict=self._conflict(full, c.origins))
+            bounds.update(self._project(part, s))
+        return Domains(Status.FEASIBLE, self.name, DomainKind.EXACT,
+                       {name: bounds[name] for name in full.variables})
+
+    def _project(self, system: LinearSystem, s: Simplex,
+                 ) -> dict[str, tuple[Fraction | None, Fraction | None]]:
+        """Min and max of every variable from the feasible tableau ``s`` (warm, in place)."""
         n = s.n
         inner_lo = list(s.beta[:n])  # attained by a witness: the domain reaches at least here
         inner_hi = list(s.beta[:n])
@@ -337,8 +390,7 @@ class ExactBackend:
                     unbounded.add((i, sign))
                 absorb()  # the optimum is attained by the current vertex
                 closed[i] = True
-        self.last_optimisations = optimisations
-        out_lo = [None if (i, -1) in unbounded else inner_lo[i] for i in range(n)]
-        out_hi = [None if (i, 1) in unbounded else inner_hi[i] for i in range(n)]
-        bounds = {name: (out_lo[i], out_hi[i]) for i, name in enumerate(full.variables)}
-        return Domains(Status.FEASIBLE, self.name, DomainKind.EXACT, bounds)
+        self.last_optimisations += optimisations
+        return {name: (None if (i, -1) in unbounded else inner_lo[i],
+                       None if (i, 1) in unbounded else inner_hi[i])
+                for i, name in enumerate(system.variables)}
