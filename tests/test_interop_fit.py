@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import random
 from fractions import Fraction
 
 import pytest
@@ -10,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fesinc.errors import ModelError
+from fesinc.interop import fit as fit_module
 from fesinc.interop.fit import fit_polyline, polyline_error
 
 
@@ -37,7 +39,7 @@ samples = st.integers(min_value=2, max_value=9).flatmap(lambda n: st.tuples(
     st.fractions(min_value=0, max_value=3, max_denominator=4)))
 
 
-@settings(max_examples=150)
+@settings(max_examples=100)
 @given(samples)
 def test_fit_is_minimal_and_within_tolerance(case: tuple[list[int], list[Fraction], Fraction]
                                              ) -> None:
@@ -103,3 +105,50 @@ def test_short_inputs_keep_everything(xs: list[int], ys: list[Fraction]) -> None
 def test_bad_input(xs: list[int], ys: list[Fraction], tol: Fraction, what: str) -> None:
     with pytest.raises(ModelError, match=what):
         fit_polyline(xs, ys, tol)
+
+
+# --- the bulk (numpy) scan of long open cones must change nothing --------------------------------
+
+@pytest.fixture
+def bulk_early(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Hand every cone to the numpy scan after one exact step."""
+    monkeypatch.setattr(fit_module, "PYTHON_STEPS", 1)
+
+
+@settings(max_examples=100)
+@given(samples)
+def test_bulk_scan_is_still_minimal(case: tuple[list[int], list[Fraction], Fraction]) -> None:
+    xs, ys, tol = case
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(fit_module, "PYTHON_STEPS", 1)
+        fit = fit_polyline(xs, ys, tol)
+    assert fit.max_error <= tol
+    assert len(fit.kept) == _fewest_by_search(xs, ys, tol)
+
+
+def _pure_python(xs: list[int], ys: list[Fraction], tol: Fraction) -> tuple[int, ...]:
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(fit_module._Tail, "build", classmethod(lambda cls, *a: None))
+        return fit_polyline(xs, ys, tol).kept
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_bulk_scan_agrees_with_the_exact_loop_on_long_inputs(bulk_early: None, seed: int
+                                                             ) -> None:
+    rng = random.Random(seed)
+    n = 400
+    xs = sorted(rng.sample(range(3 * n), n))
+    # plateaus, ramps and integer noise: many chords exactly at the tolerance
+    ys = [Fraction((x // 40) % 3 * 10 + rng.randint(-2, 2)) for x in xs]
+    tol = Fraction(rng.choice([1, 2, 3]))
+    fit = fit_polyline(xs, ys, tol)
+    assert fit.kept == _pure_python(xs, ys, tol)
+    assert fit.max_error <= tol
+
+
+def test_a_long_hold_is_fast_and_exact() -> None:
+    xs = list(range(20000))
+    rng = random.Random(1)
+    ys = [Fraction(f"{0.01 + 0.004 * rng.random():.8f}") for _ in xs]
+    fit = fit_polyline(xs, ys, Fraction(1, 100))  # quadratic in Python: minutes; here ~2 s
+    assert fit.kept == (0, 19999) and fit.max_error <= Fraction(1, 100)

@@ -15,8 +15,10 @@ slope lies in the cone of the samples strictly between, and once the cone is
 empty no later chord from ``i`` can be. Every admissible polyline is a path of
 admissible chords, so a shortest path (fewest vertices) over this DAG is an
 optimal fit — not a heuristic. All arithmetic is on integers (values scaled by a
-common denominator, slopes compared by cross-multiplication): exact, and fast
-enough for thousands of frames (worst case, a long flat hold, is quadratic).
+common denominator, slopes compared by cross-multiplication), so the result is
+exact. Cones that stay open for long (holds, slow drifts: the quadratic worst case)
+are scanned in numpy, where floats only rule chords out and every chord the path
+takes is checked exactly (:class:`_Tail`).
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from fractions import Fraction
+from typing import Any
 
 from fesinc.errors import ModelError
 
@@ -71,13 +74,16 @@ def fit_polyline(xs: Sequence[int], ys: Sequence[Fraction], tolerance: Fraction)
     best = [inf] * n  # fewest vertices of an admissible polyline from 0 to k
     prev = [-1] * n
     best[0] = 1
+    tail = _Tail.build(xs, y, e)
     for i in range(n - 1):
         nxt = best[i] + 1  # every i is reached: the chord i-1 -> i is always admissible
         xi, yi = xs[i], y[i]
-        # cone [lo_n/lo_d, hi_n/hi_d] with positive denominators; None = unbounded
+        # cone [lo_n/lo_d, hi_n/hi_d] with positive denominators; lo_d == 0: not yet bounded
         lo_n = hi_n = 0
         lo_d = hi_d = 0
-        for j in range(i + 1, n):
+        stop = n if tail is None else min(n, i + 1 + PYTHON_STEPS)
+        j = i + 1
+        while j < stop:
             dx = xs[j] - xi
             dy = y[j] - yi
             # chord i -> j admissible: lo <= dy/dx <= hi (cone of samples strictly between)
@@ -85,6 +91,8 @@ def fit_polyline(xs: Sequence[int], ys: Sequence[Fraction], tolerance: Fraction)
                     and (hi_d == 0 or dy * hi_d <= hi_n * dx)):
                 best[j] = nxt
                 prev[j] = i
+                if tail is not None:
+                    tail.best[j] = nxt
             # add sample j to the cone for longer chords
             a, b = dy - e, dy + e
             if lo_d == 0 or a * lo_d > lo_n * dx:
@@ -93,6 +101,10 @@ def fit_polyline(xs: Sequence[int], ys: Sequence[Fraction], tolerance: Fraction)
                 hi_n, hi_d = b, dx
             if lo_n * hi_d > hi_n * lo_d:  # empty: no later chord from i is admissible
                 break
+            j += 1
+        else:
+            if tail is not None and stop < n:  # the cone is still open: scan the rest in bulk
+                tail.scan(i, stop, lo_n / lo_d, hi_n / hi_d, nxt, best, prev)
     kept: list[int] = []
     k = n - 1
     while k >= 0:
@@ -100,6 +112,118 @@ def fit_polyline(xs: Sequence[int], ys: Sequence[Fraction], tolerance: Fraction)
         k = prev[k]
     kept.reverse()
     return Fit(tuple(kept), polyline_error(xs, ys, kept))
+
+
+#: Chords per start scanned in exact Python before a still-open cone goes to :class:`_Tail`
+#: (at least 1: the bulk scan starts from a bounded cone).
+PYTHON_STEPS = 32
+
+
+class _Tail:
+    """The long scans (a cone still open after :data:`PYTHON_STEPS` samples: holds, slow
+    drifts) in numpy, so a long take is not quadratic in Python.
+
+    Floats only *reject*: a chord whose slope is outside the float cone by more than
+    the rounding could explain is certainly inadmissible. Every chord that would
+    improve the path is then checked exactly, in int64 (the magnitudes are checked
+    once, in :meth:`build`, so no product overflows), against every sample it spans.
+    """
+
+    def __init__(self, x: Any, y: Any, e: int) -> None:
+        import numpy as np
+
+        self.x, self.y, self.e = x, y, e
+        self.best = np.full(len(x), len(x) + 1, dtype=np.int64)  # mirrors fit's `best`
+        self.best[0] = 1
+
+    @classmethod
+    def build(cls, xs: Sequence[int], y: Sequence[int], e: int) -> _Tail | None:
+        n = len(xs)
+        if n <= PYTHON_STEPS + 1:
+            return None
+        big = max(abs(v) for v in y) * 2 + e
+        span = xs[-1] - xs[0]
+        if big >= 2**50 or big * span >= 2**61:
+            return None  # exact in Python only
+        import numpy as np
+
+        return cls(np.asarray(xs, dtype=np.int64), np.asarray(y, dtype=np.int64), e)
+
+    def _admissible(self, i: int, j: int) -> bool:
+        x, y = self.x, self.y
+        dxj, dyj = int(x[j] - x[i]), int(y[j] - y[i])
+        dx = x[i + 1:j] - x[i]
+        dy = y[i + 1:j] - y[i]
+        line = dyj * dx  # the chord at sample k, times dx_j
+        return bool(((dy - self.e) * dxj <= line).all() and (line <= (dy + self.e) * dxj).all())
+
+    def _sweep(self, i: int, chords: Any) -> list[int]:
+        """Which of the sorted ``chords`` from ``i`` are admissible: one exact pass."""
+        xs, ys, e = self.x.tolist(), self.y.tolist(), self.e
+        wanted = set(chords.tolist())
+        last = int(chords[-1])
+        xi, yi = xs[i], ys[i]
+        lo_n = hi_n = lo_d = hi_d = 0
+        out = []
+        for j in range(i + 1, last + 1):
+            dx, dy = xs[j] - xi, ys[j] - yi
+            if j in wanted and (lo_d == 0 or dy * lo_d >= lo_n * dx) and (
+                    hi_d == 0 or dy * hi_d <= hi_n * dx):
+                out.append(j)
+            a, b = dy - e, dy + e
+            if lo_d == 0 or a * lo_d > lo_n * dx:
+                lo_n, lo_d = a, dx
+            if hi_d == 0 or b * hi_d < hi_n * dx:
+                hi_n, hi_d = b, dx
+            if lo_n * hi_d > hi_n * lo_d:
+                break
+        return out
+
+    def scan(self, i: int, start: int, lo: float, hi: float, nxt: int,
+             best: list[int], prev: list[int]) -> None:
+        import numpy as np
+
+        x, y, e = self.x, self.y, self.e
+        n = len(x)
+        j, size = start, 256
+        while j < n:
+            improvable = self.best[j:] > nxt
+            if not improvable.any():
+                return  # no chord from i can shorten any path any more
+            skip = int(improvable.argmax())
+            if skip:  # no chord to j .. j+skip-1 improves: just take their samples into the cone
+                dx = (x[j:j + skip] - x[i]).astype(np.float64)
+                dy = (y[j:j + skip] - y[i]).astype(np.float64)
+                lo = max(lo, float(((dy - e) / dx).max()))
+                hi = min(hi, float(((dy + e) / dx).min()))
+                if lo > hi + 1e-12 * (abs(lo) + abs(hi)):
+                    return  # certainly empty
+                j += skip
+            end = min(n, j + size)
+            dx = (x[j:end] - x[i]).astype(np.float64)
+            dy = (y[j:end] - y[i]).astype(np.float64)
+            slope = dy / dx
+            low = np.maximum.accumulate(np.concatenate(([lo], (dy - e) / dx)))
+            high = np.minimum.accumulate(np.concatenate(([hi], (dy + e) / dx)))
+            # low[k], high[k]: the cone of the samples before j+k (rounded: hence the margin)
+            margin = 1e-12 * (np.abs(slope) + np.abs(low[:-1]) + np.abs(high[:-1]))
+            maybe = ((slope >= low[:-1] - margin) & (slope <= high[:-1] + margin)
+                     & (self.best[j:end] > nxt))  # only chords that would improve
+            found = np.flatnonzero(maybe) + j
+            if len(found):
+                # exact checks: one per chord in int64 (work ~ its span), or one exact sweep
+                # over the cone (~ 100x dearer per sample) when there are many
+                per_chord = int(found.sum()) - len(found) * i
+                good = (self._sweep(i, found) if 100 * (int(found[-1]) - i) < per_chord
+                        else [int(jj) for jj in found if self._admissible(i, int(jj))])
+                for jj in good:
+                    best[jj] = nxt
+                    prev[jj] = i
+                    self.best[jj] = nxt
+            lo, hi = float(low[-1]), float(high[-1])
+            if lo > hi + 1e-12 * (abs(lo) + abs(hi)):
+                return  # certainly empty
+            j, size = end, size * 2
 
 
 def polyline_error(xs: Sequence[int], ys: Sequence[Fraction], kept: Sequence[int]) -> Fraction:
