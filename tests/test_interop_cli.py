@@ -100,7 +100,7 @@ def test_export_gltf_into_a_user_model(tmp_path: Path) -> None:
 @pytest.mark.parametrize(("args", "what"), [
     (["import", "missing.fap"], "cannot read"),
     (["import", "take.txt"], "cannot tell the format"),
-    (["import", "{BEG}", "--fps", "30"], "--fps applies to CSV takes only"),
+    (["import", "{BEG}", "--fps", "30"], "fps applies to CSV takes only"),
     (["import", "{TAKE}", "--fps", "0"], "--fps: must be positive"),
     (["import", "{BEG}", "-t", "-1"], "tolerance must be >= 0"),
     (["import", "{BEG}", "-t", "abc"], "tolerance"),

@@ -25,8 +25,8 @@ from fesinc.cli_support import (
     write_output,
 )
 from fesinc.errors import FormatError
+from fesinc.interop import FORMATS as IMPORT_FORMATS
 
-IMPORT_FORMATS = ("fap", "arkit")
 EXPORT_FORMATS = ("fap", "gltf", "csv")
 DEFAULT_TOLERANCE = "0.5%"
 
@@ -36,18 +36,6 @@ def _checked(given: str, choices: tuple[str, ...]) -> str:
         raise FormatError(f"unknown format {given!r} (choose {', '.join(choices)})",
                           path="--format")
     return given
-
-
-def _import_format(file: Path, given: str | None) -> str:
-    if given is not None:
-        return _checked(given, IMPORT_FORMATS)
-    suffix = file.suffix.lower()
-    if suffix == ".fap":
-        return "fap"
-    if suffix == ".csv":
-        return "arkit"
-    raise FormatError("cannot tell the format from the file name (.fap or .csv); give "
-                      "--format fap|arkit", file=str(file))
 
 
 def _export_format(out: Path, given: str | None) -> str:
@@ -141,27 +129,18 @@ def register(app: typer.Typer) -> None:
         Each channel gets the fewest control points (on recorded frames) whose curve stays
         within the tolerance of every sample; the report gives CPs and the error reached.
         """
-        from fesinc.interop.recording import Tolerance, to_model
+        from fesinc.interop import Tolerance, read_recording, to_model
         from fesinc.io import dumps
-        kind = _import_format(file, fmt)
+
+        if fmt is not None:
+            _checked(fmt, IMPORT_FORMATS)
         tol = Tolerance.parse(tolerance)
         output_path(out)
         set_current_file(file)
+        if fps is not None and fps <= 0:
+            raise FormatError(f"must be positive, got {fps}", path="--fps")
         with progress(f"fitting {file}", quiet=as_json):
-            if kind == "fap":
-                if fps is not None:
-                    raise FormatError("--fps applies to CSV takes only (a FAP file states its "
-                                      "rate)", path="--fps")
-                from fesinc.interop.fap import read_fap
-
-                recording = read_fap(file)
-            else:
-                from fesinc.interop.arkit import read_arkit
-
-                if fps is not None and fps <= 0:
-                    raise FormatError(f"must be positive, got {fps}", path="--fps")
-                recording = read_arkit(file, fps)
-            model, report = to_model(recording, tol)
+            model, report = to_model(read_recording(file, fmt, fps), tol)
         if out is not None:
             write_output(out, dumps(model))
         if as_json:
