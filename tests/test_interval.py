@@ -165,3 +165,10 @@ def test_scene_restricted_to_differences_is_exact() -> None:
 def test_options_are_checked() -> None:
     with pytest.raises(ValueError, match="max_rounds"):
         IntervalBackend(max_rounds=0)
+
+
+def test_fixing_an_unknown_variable_is_a_clear_error() -> None:
+    from fesinc.errors import ModelError
+
+    with pytest.raises(ModelError, match="unknown variable 'nope.t'"):
+        IntervalBackend().domains(case("time_range").system, {"nope.t": Fraction(1)})

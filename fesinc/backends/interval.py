@@ -42,7 +42,7 @@ from fesinc.backends.base import (
     certify,
 )
 from fesinc.backends.registry import register
-from fesinc.errors import BackendFailedError
+from fesinc.errors import BackendFailedError, ModelError
 from fesinc.model.linear import LinearSystem, Shape
 from fesinc.model.numbers import simplest_between, simplest_near
 
@@ -337,20 +337,22 @@ def _find_cycle(parent_edge: IntArray, src: IntArray, w: IntArray, nodes: int) -
     jump = parent.copy()
     for _ in range(max(1, int(nodes).bit_length()) + 1):
         jump = jump[jump]
-    on_cycle = np.flatnonzero(parent[jump] != jump)
-    if not len(on_cycle):
-        return None
-    start = int(jump[on_cycle[0]])
-    edges = []
-    node = start
-    while True:
-        e = int(parent_edge[node])
-        edges.append(e)
-        node = int(src[e])
-        if node == start:
-            break
-    total = sum(int(w[e]) for e in edges)
-    return edges if total < 0 else None
+    seen: set[int] = set()
+    for start in np.unique(jump[parent[jump] != jump]).tolist():  # one node on each cycle
+        if start in seen:
+            continue
+        edges = []
+        node = start
+        while True:
+            seen.add(node)
+            e = int(parent_edge[node])
+            edges.append(e)
+            node = int(src[e])
+            if node == start:
+                break
+        if sum(int(w[e]) for e in edges) < 0:  # always, for Bellman–Ford parents
+            return edges
+    return None
 
 
 def _bellman_ford(src: IntArray, dst: IntArray, w: IntArray, nodes: int,
@@ -510,6 +512,9 @@ def propagate(system: LinearSystem, fixed: Mapping[str, Fraction] = NO_FIXED, *,
 
     low = _lowering(system)
     index = system.index
+    unknown = [name for name in fixed if name not in index]
+    if unknown:
+        raise ModelError(f"fixes unknown variable {unknown[0]!r}", where="fixed")
     fixed_items = [(index[name], Fraction(v)) for name, v in fixed.items()]
     bounds, conflict, rounds, potential, den = _difference_phase(low, system, fixed_items)
     if bounds is None:
