@@ -170,5 +170,5 @@ def test_options_are_checked() -> None:
 def test_fixing_an_unknown_variable_is_a_clear_error() -> None:
     from fesinc.errors import ModelError
 
-    with pytest.raises(ModelError, match="unknown variable 'nope.t'"):
+    with pytest.raises(ModelError, match=r"unknown variable 'nope\.t'"):
         IntervalBackend().domains(case("time_range").system, {"nope.t": Fraction(1)})
