@@ -247,15 +247,17 @@ def test_strategy_and_backend(client: TestClient) -> None:
 
 def test_insert_block_from_the_library(client: TestClient) -> None:
     s = state(client)
-    if not s["blocks"]:
-        pytest.skip("examples/blocks/ has no block yet")
-    status, out = call(client, "insert_block", block=s["blocks"][0], at="2.8")
-    assert status in (200, 409), out
-    if status == 200:
-        name = out["instance"]
-        assert name in {i["name"] for i in out["state"]["instances"]}
-        status, out = call(client, "delete_instance", name=name)
-        assert status == 200 and not out["state"]["instances"]
+    assert "blink" in s["blocks"], "examples/blocks/blink.json is listed"
+    status, out = call(client, "insert_block", block="blink", at="2.8")
+    assert status == 200, out["error"] if status != 200 else ""
+    name = out["instance"]
+    inst = next(i for i in out["state"]["instances"] if i["name"] == name)
+    assert inst["block"] == "blink" and inst["at"] == 2.8 and inst["cps"]
+    # deleting one point of an instance is allowed, with a warning relayed to the page
+    status, out = call(client, "delete_cp", cp=inst["cps"][0], cascade=True)
+    assert status == 200 and name in " ".join(out["warnings"])
+    status, out = call(client, "delete_instance", name=name, cascade=True)
+    assert status == 200 and not out["state"]["instances"]
     status, out = call(client, "insert_block", block="../../etc/passwd", at="1")
     assert status == 400 and "unknown block" in out["error"]
 

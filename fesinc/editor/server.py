@@ -30,6 +30,7 @@ import hmac
 import secrets
 import socket
 import threading
+import warnings
 from collections.abc import Awaitable, Callable, Mapping
 from datetime import UTC, datetime
 from fractions import Fraction
@@ -281,7 +282,8 @@ class Editor:
         return {"instance": inst.name}
 
     def op_delete_instance(self, body: dict[str, Any]) -> None:
-        self.session.delete_instance(self._string(body, "name"))
+        self.session.delete_instance(self._string(body, "name"),
+                                     cascade=bool(body.get("cascade")))
 
     def op_strategy(self, body: dict[str, Any]) -> None:
         current = self.session.model.strategy
@@ -343,7 +345,11 @@ class Editor:
                 status, out = 423, {"error": "restore or discard the recovered changes first"}
             else:
                 try:
-                    out = handler(body) or {}
+                    with warnings.catch_warnings(record=True) as caught:
+                        warnings.simplefilter("always")
+                        out = handler(body) or {}
+                    if caught:  # e.g. a deleted point of a block instance: tell the user
+                        out["warnings"] = [str(w.message) for w in caught]
                     self.version += 1
                     self._sync_recovery()
                 except InconsistentError as exc:

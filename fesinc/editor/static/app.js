@@ -65,6 +65,7 @@
     if (r.status === 200) {
       conflict = null;
       if (done) status(typeof done === "function" ? done(r.data) : done, "ok");
+      if (r.data.warnings) status(r.data.warnings.join(" · "), "warn");
     } else if (r.status === 409 && r.data.conflict) {
       conflict = { ids: r.data.conflict, cps: r.data.conflict_cps || [], error: r.data.error,
         texts: r.data.texts || {},
@@ -823,9 +824,18 @@
       const li = document.createElement("li");
       li.textContent = `${i.name} · ${i.block} at ${fmt(i.at, 2)} s`;
       const b = document.createElement("button"); b.textContent = "remove"; b.className = "danger";
-      b.onclick = () => edit("delete_instance", { name: i.name }, `removed ${i.name}`).then(panels);
+      b.onclick = () => removeInstance(i.name);
       li.appendChild(b); ul.appendChild(li);
     }
+  }
+
+  async function removeInstance(name) {
+    const r = await edit("delete_instance", { name }, `removed ${name}`);
+    if (r.status === 400) {  // other constraints name its points: offer to delete them too
+      const choice = await ask(`${r.data.error}. Remove ${name} and those constraints?`, ["Remove all", "Cancel"]);
+      if (choice === "Remove all") await edit("delete_instance", { name, cascade: true }, `removed ${name}`);
+    }
+    panels();
   }
 
   // ---------------------------------------------------------------- adding a constraint
