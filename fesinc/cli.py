@@ -192,7 +192,7 @@ def _print_report(model: Model, file: Path, report: CheckReport) -> None:
               f"constraint{'s' if len(violated) != 1 else ''}:")
     for v in violated:
         con.print("  • " + escape(_violation_line(model, v)))
-    if not getattr(report, "decided", True):  # an outer backend that cannot tell
+    if not report.decided:  # an outer backend that could not tell
         con.print(escape(f"? backend {report.backend} could neither prove the constraints "
                          "consistent nor find a conflict; an exact backend can (see "
                          "`fesinc backends`)"))

@@ -183,6 +183,24 @@ def test_check_inconsistent_exits_1_and_names_the_conflict(tmp_path: Path) -> No
         assert "short (duration): a → b lasts between 0 and 0.1 s" in text.stdout
 
 
+def test_check_report_says_when_the_backend_cannot_tell(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import fesinc.api
+    from fesinc.api import CheckReport
+    from fesinc.backends.base import Status
+
+    path = write(tmp_path, violated_doc())
+    model = fesinc.load(path)
+    violated = tuple(fesinc.evaluate(model.system, model.assignment()))
+    undecided = CheckReport(False, False, violated, (), "outerone", None, Status.UNKNOWN)
+    monkeypatch.setattr(fesinc.api, "check", lambda *a, **k: undecided)
+    result = run("check", path)
+    assert result.exit_code == 1
+    assert "backend outerone could neither prove the constraints consistent nor find a " \
+           "conflict" in result.stdout
+    assert "inconsistent" not in result.stdout
+
+
 def test_check_report_describes_implicit_rows(tmp_path: Path) -> None:
     doc = tiny()
     doc["control_points"][1]["t"] = 0.52  # 0.02 s after a: closer than min_gap = 1/25
