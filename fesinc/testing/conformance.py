@@ -266,6 +266,15 @@ def _cases() -> list[Case]:
         ranges=UNIT),
         Status.INFEASIBLE, conflict=("gap", "ta", "tb")))
 
+    add(Case("fixed_conflict", _model(
+        "a fixed value outside a time range",
+        [("a", "p", 2, 0), ("b", "p", 5, 0), ("c", "p", 6, 0)],
+        [Duration(id="total", interval=_iv(3, 4), from_cp="a", to_cp="c"),
+         TimeRange(id="mid", interval=_iv(5, 6), cp="b")],
+        ranges=UNIT),
+        Status.INFEASIBLE, conflict=("fixed:b.t", "mid"), fixed={"b.t": _f(7)},
+        note="a strategy's choice b.t = 7 against b.t in [5, 6]; the rest would fit"))
+
     add(Case("frozen_conflict", _model(
         "a freeze outside a time range",
         [("a", "p", 3, 0)],
