@@ -93,9 +93,26 @@ def set_debug(value: bool) -> None:
         run.debug = value
 
 
+def _backend_source(exc: BaseException) -> str:
+    """`` (set by FESINC_BACKEND)`` when the bad backend name came from the environment or
+    a config file rather than ``--backend``: the user must know where to fix it."""
+    from fesinc.backends.registry import resolve_name
+    from fesinc.errors import BackendUnavailableError, UnknownBackendError
+
+    if not isinstance(exc, UnknownBackendError | BackendUnavailableError):
+        return ""
+    try:
+        name, source = resolve_name(None)
+    except FesincError:
+        return ""
+    if source in ("default", "argument") or f"'{name}'" not in str(exc):
+        return ""
+    return f" (set by {source})"
+
+
 def message_for(exc: BaseException, file: str | None = None) -> str:
     """The one-line text of ``exc``, prefixed with ``file`` unless it already names it."""
-    text = _one_line(str(exc)) or type(exc).__name__
+    text = (_one_line(str(exc)) or type(exc).__name__) + _backend_source(exc)
     if isinstance(exc, FormatError) and exc.file:
         return text
     if file and not text.startswith(f"{file}:"):

@@ -365,6 +365,18 @@ def test_unknown_backend_exits_2_listing_the_registered(command: str, tmp_path: 
         assert name in line
 
 
+def test_a_bad_backend_from_the_environment_or_config_says_so(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    path = write(tmp_path, tiny())
+    monkeypatch.chdir(tmp_path)
+    assert_one_error(run("check", path, env={"FESINC_BACKEND": "nosuch"}), "'nosuch'",
+                     "(set by FESINC_BACKEND)")
+    (tmp_path / "fesinc.toml").write_text('backend = "fromfile"\n')
+    assert_one_error(run("check", path), "'fromfile'", "fesinc.toml")
+    (tmp_path / "fesinc.toml").write_text('backend = [\n')
+    assert_one_error(run("check", path), "fesinc.toml", "malformed TOML")
+
+
 @pytest.mark.parametrize("command", ["solve", "plot", "insert"])
 def test_unwritable_out_exits_2(command: str, tmp_path: Path) -> None:
     path = write(tmp_path, violated_doc())
