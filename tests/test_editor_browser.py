@@ -284,3 +284,24 @@ def test_recovered_changes_are_offered_in_the_page(browser: Any, smile: Path) ->
         assert second.errors == []
     finally:
         second.close()
+
+
+def test_the_page_keeps_to_its_content_security_policy(browser: Any, smile: Path) -> None:
+    """Without Playwright's CSP bypass: the page must work under its own strict policy."""
+    server = LocalServer(Editor.open(smile)).start()
+    context = browser.new_context(viewport={"width": 1300, "height": 800})
+    try:
+        page = context.new_page()
+        messages: list[str] = []
+        page.on("console", lambda m: messages.append(m.text))
+        page.on("pageerror", lambda e: messages.append(str(e)))
+        page.goto(server.url)
+        page.wait_for_selector("#cp-ly2")
+        page.locator("#cp-ly2").click(modifiers=["Alt"])
+        page.wait_for_selector("rect#cp-ly2")  # redrawn frozen, from the server's answer
+        page.wait_for_selector("#face path")
+        assert not [m for m in messages if "Content Security Policy" in m or "Error" in m], \
+            messages
+    finally:
+        context.close()
+        server.stop()

@@ -130,6 +130,7 @@ class Editor:
         self.offer: Model | None = None
         self.offer_time: str | None = None
         self.offer_error: str | None = None
+        self.offer_older = False
         if origin is not None:
             self._find_recovery(origin)
 
@@ -152,8 +153,9 @@ class Editor:
             rec.unlink(missing_ok=True)  # nothing was lost
             return
         self.offer = model
-        self.offer_time = datetime.fromtimestamp(rec.stat().st_mtime, UTC).isoformat(
-            timespec="seconds")
+        kept = rec.stat().st_mtime
+        self.offer_time = datetime.fromtimestamp(kept, UTC).isoformat(timespec="seconds")
+        self.offer_older = origin.stat().st_mtime > kept  # the file changed since
 
     @property
     def dirty(self) -> bool:
@@ -451,7 +453,8 @@ class Editor:
             "blocks": sorted(_block_library()),
             "instances": [{"name": i.name, "block": i.block, "at": float(i.at),
                            "cps": list(i.control_points)} for i in model.instances],
-            "recovery": ({"time": self.offer_time, "cps": len(self.offer.control_points)}
+            "recovery": ({"time": self.offer_time, "cps": len(self.offer.control_points),
+                          "file_newer": self.offer_older}
                          if self.offer is not None else None),
             "notice": self.offer_error,
         }
@@ -497,7 +500,7 @@ SECURITY_HEADERS = {
     "X-Content-Type-Options": "nosniff",
     "Referrer-Policy": "no-referrer",
     "Content-Security-Policy": ("default-src 'self'; img-src 'self' data:; "
-                                "style-src 'self' 'unsafe-inline'; frame-ancestors 'none'"),
+                                "frame-ancestors 'none'; base-uri 'none'; form-action 'none'"),
 }
 
 

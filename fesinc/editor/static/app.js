@@ -527,25 +527,14 @@
   }
 
   // ---------------------------------------------------------------- edits
+  /** Freeze or unfreeze a point ("" = both coordinates) or one coordinate; one undo step. */
   function toggleFreeze(id, coord) {
     const c = cpById.get(id);
     const entry = coord ? `${id}.${coord}` : id;
     const frozen = coord === "t" ? c.frozen_t : coord === "v" ? c.frozen_v : c.frozen_t && c.frozen_v;
     selected = id;
-    if (frozen) {
-      // unfreezing a point frozen coordinate by coordinate unfreezes each entry
-      const entries = S.frozen.filter((e) => e === entry || (!coord && (e === `${id}.t` || e === `${id}.v`)) ||
-        (coord && e === id));
-      return (async () => {
-        for (const e of entries) {
-          const r = await edit("unfreeze", { entry: e });
-          if (r.status !== 200) return;
-          if (coord && e === id) await edit("freeze", { entry: `${id}.${coord === "t" ? "v" : "t"}` });
-        }
-        status(`unfroze ${entry}`, "ok"); panels();
-      })();
-    }
-    return edit("freeze", { entry }, `froze ${entry}`).then(panels);
+    const op = frozen ? "unfreeze" : "freeze";
+    return edit(op, { entry }, `${frozen ? "unfroze" : "froze"} ${entry}`).then(panels);
   }
 
   async function deleteCp(id) {
@@ -637,7 +626,8 @@
     offering = true;
     const r = S.recovery;
     const choice = await ask(`Unsaved changes to ${S.file} were kept from an earlier session (${r.time}, ` +
-      `${r.cps} control points). Restore them?`, ["Restore", "Discard"]);
+      `${r.cps} control points). ${r.file_newer ? "Careful: the file itself has changed since. " : ""}` +
+      "Restore them?", ["Restore", "Discard"]);
     offering = false;
     await edit("restore", { accept: choice === "Restore" },
       choice === "Restore" ? "restored the unsaved changes (not saved yet)" : "discarded the recovered changes");
