@@ -98,6 +98,7 @@ def figure(model: Model, domains: Domains | None = None,
     """
     from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
 
     names = list(parameters) if parameters is not None else [p.name for p in model.parameters]
     for name in names:
@@ -125,6 +126,8 @@ def figure(model: Model, domains: Domains | None = None,
     ]
     if domains is None:
         handles.pop(2)
+    if model.instances:
+        handles.append(Patch(color=INSTANCE, label="a building block's instance (named below)"))
     fig.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, 0.0), ncol=3,
                fontsize=7, frameon=False)
     fig.text(0.01, 1 - 0.12 / height, title if title is not None else title_for(model, domains),
