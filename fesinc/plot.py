@@ -113,7 +113,7 @@ def figure(model: Model, domains: Domains | None = None,
     for ax, name in zip(axes, names, strict=False):
         _panel(ax, model, name, domains, width)
     axes[-1].set_xlabel("time (s)", fontsize=8)
-    handles = [
+    handles: list[Any] = [
         Line2D([], [], color=CURVE, lw=1.3, marker="o", ms=4.6, mec="white",
                label="curve through its control points"),
         Line2D([], [], color=HELD, lw=1, ls=":", label="held before the first / after the last"),
