@@ -107,7 +107,7 @@ def register(app: typer.Typer) -> None:
     @app.command("import")
     def import_(
         file: Annotated[Path, typer.Argument(help="A .fap file or a Live Link Face .csv.",
-                                             show_default=False)],
+                                             metavar="FILE", show_default=False)],
         out: Annotated[Path | None, typer.Option(
             "-o", "--out", metavar="OUT.json", show_default=False,
             help="The fesinc model to write (atomically); without it, only the report.")] = None,
@@ -151,7 +151,7 @@ def register(app: typer.Typer) -> None:
     @app.command("export")
     def export(
         file: Annotated[Path, typer.Argument(help="The animation file (JSON).",
-                                             show_default=False)],
+                                             metavar="FILE", show_default=False)],
         out: Annotated[Path, typer.Option(
             "-o", "--out", metavar="OUT", show_default=False,
             help="The file to write (atomically).")],
