@@ -129,3 +129,26 @@ def test_a_frame_field_beyond_the_given_rate_says_so() -> None:
     with pytest.raises(FormatError, match=r"line 4: timecode frame 30 is not below the frame "
                                           r"rate 30 \(give the take's rate with --fps\)"):
         read_arkit(SAMPLE, fps=30)
+
+
+def test_an_imported_take_is_ready_for_constraints_solve_and_export(tmp_path: Path) -> None:
+    import fesinc
+    from fesinc.interop import import_recording
+    from fesinc.interop.gltf import read_weights, write_gltf
+    from fesinc.model.constraints import Duration
+    from fesinc.model.interval import Interval
+    from fesinc.strategies import solve
+
+    model, _ = import_recording(SAMPLE, "0.01")
+    assert fesinc.check(model, "interval").satisfied
+    smile = model.cps_by_parameter["mouthSmileLeft"]
+    start, top = smile[1], smile[6]
+    assert top.t - start.t == Fraction(9, 20)
+    faster = Duration(id="rise", interval=Interval(Fraction(1, 5), Fraction(3, 10)),
+                      from_cp=start.id, to_cp=top.id)  # the smile rises in 0.2-0.3 s
+    solved = solve(model.with_constraints([faster]))
+    assert fesinc.check(solved, "exact").satisfied
+    rise = solved.cp[top.id].t - solved.cp[start.id].t
+    assert Fraction(1, 5) <= rise <= Fraction(3, 10)
+    write_gltf(solved, tmp_path / "solved.glb")
+    assert len(read_weights(tmp_path / "solved.glb")) == 61
