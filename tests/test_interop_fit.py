@@ -113,6 +113,7 @@ def test_bad_input(xs: list[int], ys: list[Fraction], tol: Fraction, what: str) 
 def bulk_early(monkeypatch: pytest.MonkeyPatch) -> None:
     """Hand every cone to the numpy scan after one exact step."""
     monkeypatch.setattr(fit_module, "PYTHON_STEPS", 1)
+    monkeypatch.setattr(fit_module, "BULK_MIN_SAMPLES", 0)
 
 
 @settings(max_examples=100)
@@ -121,6 +122,7 @@ def test_bulk_scan_is_still_minimal(case: tuple[list[int], list[Fraction], Fract
     xs, ys, tol = case
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(fit_module, "PYTHON_STEPS", 1)
+        mp.setattr(fit_module, "BULK_MIN_SAMPLES", 0)
         fit = fit_polyline(xs, ys, tol)
     assert fit.max_error <= tol
     assert len(fit.kept) == _fewest_by_search(xs, ys, tol)

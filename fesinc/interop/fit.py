@@ -117,6 +117,8 @@ def fit_polyline(xs: Sequence[int], ys: Sequence[Fraction], tolerance: Fraction)
 #: Chords per start scanned in exact Python before a still-open cone goes to :class:`_Tail`
 #: (at least 1: the bulk scan starts from a bounded cone).
 PYTHON_STEPS = 32
+#: Shorter inputs stay in exact Python throughout (numpy's per-call cost would dominate).
+BULK_MIN_SAMPLES = 400
 
 
 class _Tail:
@@ -139,7 +141,7 @@ class _Tail:
     @classmethod
     def build(cls, xs: Sequence[int], y: Sequence[int], e: int) -> _Tail | None:
         n = len(xs)
-        if n <= PYTHON_STEPS + 1:
+        if n < BULK_MIN_SAMPLES or n <= PYTHON_STEPS + 1:
             return None
         big = max(abs(v) for v in y) * 2 + e
         span = xs[-1] - xs[0]
