@@ -122,6 +122,10 @@ def test_imported_fap_file_to_gltf_and_back(tmp_path: Path) -> None:
     _assert_same_samples(model, read_weights(out), names)
 
 
+_PNG = base64.b64decode("iVBORw0KGgoAAAANSUhEUgAAAAEAAAABCAYAAAAfFcSJAAAADUlEQVR42mP8z8BQD"
+                        "wAEhQGAhKmMIQAAAABJRU5ErkJggg==")  # a 1x1 PNG
+
+
 def _user_face(tmp_path: Path) -> Path:
     """A 'user' glTF with an external .bin: targets JawOpen, eyeBlinkLeft, wink, unanimated."""
     face = Model(duration=F(1),
@@ -133,6 +137,8 @@ def _user_face(tmp_path: Path) -> Path:
     (tmp_path / "face.bin").write_bytes(blob)
     doc["buffers"][0]["uri"] = "face.bin"
     doc["meshes"][0]["name"] = "head"
+    (tmp_path / "skin tone.png").write_bytes(_PNG)  # an image file next to it, URI-quoted
+    doc["images"] = [{"uri": "skin%20tone.png"}]
     path = tmp_path / "face.gltf"
     path.write_text(json.dumps(doc))
     return path
@@ -156,6 +162,14 @@ def test_gltf_into_a_user_model_matches_target_names(tmp_path: Path) -> None:
     assert back["JawOpen"][1] == pytest.approx([0, 0.5, 1])  # keys at 0, 0.5, 1
     assert back["eyeBlinkLeft"][1] == pytest.approx([1, 1, 1])
     assert back["wink"][1] == pytest.approx([0.25] * 3)  # not a parameter: its default
+    import pygltflib
+
+    doc = pygltflib.GLTF2.load(out)
+    image = doc.images[0]
+    assert image.uri is None and image.mimeType == "image/png"
+    view = doc.bufferViews[image.bufferView]
+    blob = doc.binary_blob()
+    assert blob[view.byteOffset:view.byteOffset + view.byteLength] == _PNG
 
 
 def test_gltf_errors(tmp_path: Path) -> None:
@@ -206,3 +220,5 @@ def test_khronos_validator_finds_no_issue(tmp_path: Path, suffix: str) -> None:
         assert run.returncode == 0, run.stderr
         issues = json.loads(run.stdout)
         assert (issues["numErrors"], issues["numWarnings"]) == (0, 0), issues["messages"]
+        if name != "into-user":  # that one keeps the test face's unused image and accessors
+            assert issues["numInfos"] == 0, issues["messages"]

@@ -18,7 +18,8 @@ fesinc curves do, but all targets of a mesh share one time array. The keyframes 
 therefore the union of every exported parameter's CP times (plus 0 and the
 duration): each curve is linear between consecutive union times, so sampling it
 there reproduces it exactly, up to float32. The output's buffers are merged into
-one (the GLB chunk, or a data URI in a ``.gltf``), so the file stands alone.
+one (the GLB chunk, or a data URI in a ``.gltf``), images included, so the file
+stands alone.
 """
 
 from __future__ import annotations
@@ -101,6 +102,36 @@ def _merged_buffer(doc: Any, source: str) -> bytearray:
     return blob
 
 
+def _embed_images(doc: Any, blob: bytearray, source: str) -> None:
+    """Images referenced as files next to the model move into the merged buffer (the
+    output may be written anywhere, and a GLB should not point outside itself)."""
+    import mimetypes
+    from urllib.parse import unquote
+
+    g = _gltf()
+    for k, image in enumerate(doc.images):
+        if not image.uri:
+            continue
+        if image.uri.startswith("data:"):
+            head, _, payload = image.uri.partition(",")
+            data = base64.b64decode(payload) if head.endswith(";base64") else \
+                unquote(payload).encode("latin-1")
+            mime = image.mimeType or head[5:].split(";")[0] or "image/png"
+        else:
+            path = Path(doc._path) / unquote(image.uri)
+            try:
+                data = path.read_bytes()
+            except OSError as exc:
+                raise FormatError(f"image {k} ({image.uri!r}): cannot read: "
+                                  f"{exc.strerror or exc}", file=source) from None
+            mime = image.mimeType or mimetypes.guess_type(path.name)[0] or "image/png"
+        _pad(blob)
+        doc.bufferViews.append(g.BufferView(buffer=0, byteOffset=len(blob),
+                                            byteLength=len(data)))
+        blob.extend(data)
+        image.uri, image.mimeType, image.bufferView = None, mime, len(doc.bufferViews) - 1
+
+
 def _target_names(mesh: Any) -> list[str]:
     for extras in (mesh.extras, *(p.extras for p in mesh.primitives)):
         if isinstance(extras, dict) and isinstance(extras.get("targetNames"), list):
@@ -176,6 +207,7 @@ def gltf_bytes(model: Model, *, base: str | os.PathLike[str] | None = None,
         source = str(base)
         doc = _load(base)
         blob = _merged_buffer(doc, source)
+        _embed_images(doc, blob, source)
         if not doc.buffers:
             doc.buffers.append(g.Buffer(byteLength=0))
         del doc.buffers[1:]
