@@ -31,6 +31,7 @@ An import widens each range to the values the file actually holds.
 from __future__ import annotations
 
 import os
+import re
 from collections.abc import Iterator
 from dataclasses import dataclass
 from fractions import Fraction
@@ -122,14 +123,16 @@ def _lines(text: str) -> Iterator[tuple[int, list[str]]]:
             yield number, stripped.split()
 
 
-def _int(token: str, fail: FormatErrorMaker, what: str) -> int:
-    try:
-        return int(token)
-    except ValueError:
-        raise fail(f"{what} {token!r} is not an integer") from None
+_INTEGER = re.compile(r"^[-+]?[0-9]+$")
 
 
-class FormatErrorMaker:
+def _int(token: str, fail: _LineErrors, what: str) -> int:
+    if not _INTEGER.match(token):  # int() would also take "1_000" and other digits
+        raise fail(f"{what} {token!r} is not an integer")
+    return int(token)
+
+
+class _LineErrors:
     """Builds :class:`FormatError` for one file and line: ``file: line N: what``."""
 
     def __init__(self, file: str) -> None:
@@ -140,7 +143,7 @@ class FormatErrorMaker:
         return FormatError(message, file=self.file, path=f"line {self.line}" if self.line else None)
 
 
-def _header(tokens: list[str], fail: FormatErrorMaker) -> tuple[str, Fraction, int]:
+def _header(tokens: list[str], fail: _LineErrors) -> tuple[str, Fraction, int]:
     if len(tokens) < 3:
         raise fail(f"header must be 'VERSION NAME FPS NFRAMES', got {' '.join(tokens)!r}")
     try:
@@ -173,7 +176,7 @@ def read_fap(path: str | os.PathLike[str]) -> Recording:
 
 def parse_fap(text: str, source: str = "<string>", name: str = "") -> Recording:
     """Parse FAP text (see the module docstring); ``source`` names it in errors."""
-    fail = FormatErrorMaker(source)
+    fail = _LineErrors(source)
     lines = _lines(text)
     first = next(lines, None)
     if first is None:
