@@ -185,6 +185,24 @@ def test_drag_refuse_undo_save_reload(run: Running, smile: Path) -> None:
     assert not page.locator("#modal").is_visible()
 
 
+def test_live_re_solve_while_dragging_agrees_with_the_release(run: Running) -> None:
+    page = run.page
+    x, y = run.cp_xy("ly1")
+    ry = run.cp_xy("ry1")[1]
+    page.mouse.move(x, y)
+    page.mouse.down()
+    for k in range(1, 6):
+        page.mouse.move(x, y - 12 * k)
+    # still pressed: ry1 (tied to ly1 by sym1) follows, drawn where the strategy puts it
+    page.wait_for_selector("#cp-ry1.previewed")
+    live = run.cp_xy("ry1")
+    assert abs(live[1] - ry) > 1
+    run.do(page.mouse.up)
+    final = run.cp_xy("ry1")
+    assert abs(final[0] - live[0]) < 0.5 and abs(final[1] - live[1]) < 0.5
+    assert page.locator(".previewed").count() == 0
+
+
 def test_shift_drag_in_time_stays_inside_the_time_domain(run: Running) -> None:
     page = run.page
     st = run.state()

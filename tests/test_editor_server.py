@@ -147,6 +147,21 @@ def test_move_is_clamped_to_the_domain_and_the_rest_re_solved(client: TestClient
     assert report.consistent and report.satisfied
 
 
+def test_preview_changes_nothing_and_matches_the_move(client: TestClient, smile: Path) -> None:
+    before = state(client)
+    status, out = call(client, "preview", cp="ly1", v="0.8")
+    assert status == 200 and "state" not in out
+    preview = out["preview"]
+    assert "ry1" in preview, "sym1 ties ry1 to ly1: the re-solve moves it"
+    assert same(state(client), before) and not recovery_path(smile).exists()
+    status, out = call(client, "move", cp="ly1", v="0.8")
+    assert status == 200
+    after = {c["id"]: [c["t"], c["v"]] for c in out["state"]["cps"]}
+    assert {cp: after[cp] for cp in preview} == preview, "the release lands where shown"
+    moved = {name.rpartition(".")[0] for name in out["move"]["changed"]}
+    assert moved == set(preview)
+
+
 def test_refused_constraint_leaves_the_state_unchanged(client: TestClient) -> None:
     before = state(client)
     status, out = call(client, "add_constraint", constraint={

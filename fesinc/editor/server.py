@@ -54,10 +54,12 @@ from fesinc.model.animation import Model, Strategy
 from fesinc.model.constraints import split_variable
 from fesinc.model.numbers import fraction_text, to_fraction
 from fesinc.session import Session
+from fesinc.strategies import resolve
 
 STATIC = Path(__file__).resolve().parent / "static"
 TOKEN_HEADER = "x-fesinc-token"
 RECOVERY_SUFFIX = ".fesinc-recovery.json"
+READ_ONLY = frozenset({"preview"})  # operations that change nothing (answered without state)
 
 Handler = Callable[[dict[str, Any]], dict[str, Any] | None]
 
@@ -238,6 +240,31 @@ class Editor:
                          "applied": {k: float(x) for k, x in r.applied.items()},
                          "changed": list(r.changed)}}
 
+    def op_preview(self, body: dict[str, Any]) -> dict[str, Any]:
+        """Where the strategy would put the other points if ``cp`` were moved (read only).
+
+        The page shows this live while a point is dragged; the same inputs given to
+        ``move`` on release give the same animation (the engine is deterministic).
+        """
+        s = self.session
+        cp = self._string(body, "cp")
+        if cp not in s.model.cp:
+            raise FesincError(f"no control point '{cp}'")
+        fixed: dict[str, Fraction] = {}
+        for coord in ("t", "v"):
+            x = self._opt_fraction(body, coord)
+            if x is not None:  # clamped into the domain, as move() does
+                lo, hi = s.domains.bounds[f"{cp}.{coord}"]
+                x = x if lo is None else max(x, lo)
+                fixed[f"{cp}.{coord}"] = x if hi is None else min(x, hi)
+        if not fixed:
+            return {"preview": {}}
+        solution = resolve(s.model, s.model.strategy, s.backend, fixed=fixed,
+                           domains=s.domains, suspects=fixed)
+        moved = {name.rpartition(".")[0] for name in solution.changed} - {cp}
+        return {"preview": {c: [float(solution.model.cp[c].t), float(solution.model.cp[c].v)]
+                            for c in sorted(moved)}}
+
     def op_add_cp(self, body: dict[str, Any]) -> dict[str, Any]:
         new = self.session.add_cp(self._string(body, "parameter"), self._fraction(body, "t"),
                                   self._fraction(body, "v"))
@@ -340,6 +367,7 @@ class Editor:
         handler = self.handlers().get(op)
         if handler is None:
             return 404, {"error": f"unknown operation {op!r}"}
+        read_only = op in READ_ONLY
         with self.lock:
             status: int = 200
             out: dict[str, Any] = {}
@@ -352,6 +380,8 @@ class Editor:
                         out = handler(body) or {}
                     if caught:  # e.g. a deleted point of a block instance: tell the user
                         out["warnings"] = [str(w.message) for w in caught]
+                    if read_only:
+                        return status, out  # nothing changed: no new state to draw
                     self.version += 1
                     self._sync_recovery()
                 except InconsistentError as exc:

@@ -157,12 +157,47 @@
     }
     return list[list.length - 1].v;
   }
-  /** A lane's points, with the point being dragged at its dragged position. */
+  /** A lane's points; while dragging, the dragged point where it is dragged and the
+   *  others where the live re-solve (the server's preview) would put them. */
   function lanePoints(pname) {
     const list = lanes.get(pname) || [];
-    if (!drag || !drag.moved || cpById.get(drag.id).parameter !== pname) return list;
-    return list.map((c) => (c.id === drag.id ? { ...c, t: drag.t, v: drag.v } : c))
-      .sort((a, b) => a.t - b.t);
+    if (!drag || !drag.moved) return list;
+    const pv = drag.preview || {};
+    let changed = false;
+    const out = list.map((c) => {
+      if (c.id === drag.id) { changed = true; return { ...c, t: drag.t, v: drag.v }; }
+      const p = pv[c.id];
+      if (p) { changed = true; return { ...c, t: p[0], v: p[1], previewed: true }; }
+      return c;
+    });
+    return changed ? out.sort((a, b) => a.t - b.t) : list;
+  }
+
+  // Live re-solve while dragging: one preview in flight at a time, always for the latest
+  // position; given up for the rest of a drag when the server answers slowly.
+  let previewBusy = false;
+  function requestPreview() {
+    const d = drag;
+    if (!d || !d.moved || d.slow || previewBusy || !$("live").checked) return;
+    const c = cpById.get(d.id), body = { cp: d.id };
+    if (d.tText !== c.t_text) body.t = d.tText;
+    if (d.vText !== c.v_text) body.v = d.vText;
+    const key = `${body.t}|${body.v}`;
+    if (key === d.previewKey) return;
+    if (body.t === undefined && body.v === undefined) { d.preview = null; d.previewKey = key; render(); return; }
+    previewBusy = true;
+    const started = performance.now();
+    fetch("/api/preview", { method: "POST", body: JSON.stringify(body),
+      headers: { "Content-Type": "application/json", "X-Fesinc-Token": TOKEN } })
+      .then((r) => (r.ok ? r.json() : null))
+      .then((data) => {
+        previewBusy = false;
+        if (drag !== d) return;  // released meanwhile: the real answer will come
+        if (performance.now() - started > 400) d.slow = true;
+        if (data) { d.preview = data.preview; d.previewKey = key; render(); }
+        requestPreview();
+      })
+      .catch(() => { previewBusy = false; });
   }
 
   // ---------------------------------------------------------------- drawing the score
@@ -275,6 +310,7 @@
         else if (conflictCps.has(c.id)) cls += " conflict";
         else if (related.has(c.id)) cls += " related";
         if (drag && drag.id === c.id) cls += " dragging";
+        if (c.previewed) cls += " previewed";
         const attrs = { class: cls, "data-cp": c.id, id: `cp-${c.id}`, stroke: color, fill: "#15171a" };
         let shape;
         if (c.frozen_t && c.frozen_v) {
@@ -445,6 +481,7 @@
       drag.t = sameT ? c.t : ct.x; drag.tText = sameT ? c.t_text : ct.text; drag.limitT = sameT ? null : ct.limit;
       drag.v = sameV ? c.v : cv.x; drag.vText = sameV ? c.v_text : cv.text; drag.limitV = sameV ? null : cv.limit;
       render();
+      requestPreview();
       return;
     }
     if (scrubbing) { setPlayhead(xt(p.x)); return; }
