@@ -195,6 +195,7 @@ def test_live_re_solve_while_dragging_agrees_with_the_release(run: Running) -> N
         page.mouse.move(x, y - 12 * k)
     # still pressed: ry1 (tied to ly1 by sym1) follows, drawn where the strategy puts it
     page.wait_for_selector("#cp-ry1.previewed")
+    page.wait_for_function("window.fesincEditor.previewSettled()")
     live = run.cp_xy("ry1")
     assert abs(live[1] - ry) > 1
     run.do(page.mouse.up)
@@ -249,6 +250,17 @@ def test_screenshots_of_the_scene(browser: Any, tmp_path: Path) -> None:
         page.locator("#cp-s1_ly2").click()
         page.mouse.move(5, 5)
         page.screenshot(path=str(out / "editor.png"))
+        # mid-drag: the point held at its domain's end, the others re-solved live
+        x, y = run.cp_xy("s1_ly2")
+        page.mouse.move(x, y)
+        page.mouse.down()
+        for k in range(1, 13):
+            page.mouse.move(x + 9 * k, y - 9 * k)
+        page.wait_for_selector(".cp.previewed")
+        page.wait_for_function("window.fesincEditor.previewSettled()")
+        page.screenshot(path=str(out / "editor-drag.png"))
+        run.do(page.mouse.up)
+        run.do(lambda: page.keyboard.press("Control+z"))
         # a refused constraint, as the animator sees it
         page.click("#add-constraint summary")
         page.select_option("#add-type", "duration")
@@ -260,7 +272,7 @@ def test_screenshots_of_the_scene(browser: Any, tmp_path: Path) -> None:
         assert "Refused" in page.locator("#status").inner_text()
         assert page.locator("#conflict-banner").is_visible()
         page.screenshot(path=str(out / "editor-conflict.png"))
-        for name in ("editor.png", "editor-conflict.png"):
+        for name in ("editor.png", "editor-drag.png", "editor-conflict.png"):
             assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert run.errors == []
     finally:

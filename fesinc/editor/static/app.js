@@ -176,13 +176,17 @@
   // Live re-solve while dragging: one preview in flight at a time, always for the latest
   // position; given up for the rest of a drag when the server answers slowly.
   let previewBusy = false;
+  function dragKey(d) {
+    const c = cpById.get(d.id);
+    return `${d.tText !== c.t_text ? d.tText : ""}|${d.vText !== c.v_text ? d.vText : ""}`;
+  }
   function requestPreview() {
     const d = drag;
     if (!d || !d.moved || d.slow || previewBusy || !$("live").checked) return;
     const c = cpById.get(d.id), body = { cp: d.id };
     if (d.tText !== c.t_text) body.t = d.tText;
     if (d.vText !== c.v_text) body.v = d.vText;
-    const key = `${body.t}|${body.v}`;
+    const key = dragKey(d);
     if (key === d.previewKey) return;
     if (body.t === undefined && body.v === undefined) { d.preview = null; d.previewKey = key; render(); return; }
     previewBusy = true;
@@ -371,8 +375,10 @@
 
   function drawLinks(g) {
     const pairs = [];
+    const shown = new Map();  // where each point is drawn now (dragged, previewed or at rest)
+    for (const p of S.parameters) for (const c of lanePoints(p.name)) shown.set(c.id, c);
     const add = (cps, cls) => {
-      const pts = cps.map((id) => cpById.get(id)).filter(Boolean);
+      const pts = cps.map((id) => shown.get(id)).filter(Boolean);
       for (let k = 1; k < pts.length; k++) pairs.push([pts[k - 1], pts[k], cls]);
     };
     if (conflict) {
@@ -419,13 +425,22 @@
     return i >= 0 && i < S.parameters.length ? S.parameters[i].name : null;
   }
 
+  /** Frame k at fps as exact text: a decimal when k/fps terminates (25 fps), else "k/fps". */
+  function frameText(k, fps) {
+    const gcd = (a, b) => (b ? gcd(b, a % b) : Math.abs(a));
+    let d = fps / gcd(k, fps);
+    while (d % 2 === 0) d /= 2;
+    while (d % 5 === 0) d /= 5;
+    return d === 1 ? String(+(k / fps).toFixed(10)) : `${k}/${fps}`;
+  }
+
   /** Snap a dragged coordinate and clamp it to the domain [lo, hi] (exact text kept at the ends). */
   function clampTo(raw, b, grid) {
     let x, text;
     if (grid) {
       const k = Math.round(raw * S.fps);
       x = k / S.fps;
-      text = Number.isInteger(S.fps) ? `${k}/${S.fps}` : String(+x.toFixed(6));
+      text = Number.isInteger(S.fps) ? frameText(k, S.fps) : String(+x.toFixed(6));
     } else {
       x = +raw.toFixed(3); text = String(x);
     }
@@ -446,7 +461,7 @@
       drag = { id: cpId, x0: p.x, y0: p.y, ox: tx(c.t) - p.x, oy: vy(c.parameter, c.v) - p.y,
         t: c.t, v: c.v, tText: c.t_text, vText: c.v_text,
         moved: false, alt: ev.altKey, limitT: null, limitV: null, was: selected };
-      if (!ev.altKey) selected = cpId;  // its domain bars light up while it is dragged
+      if (!ev.altKey && selected !== cpId) { selected = cpId; inspector(); }  // its bars light up
       $("score").setPointerCapture(ev.pointerId);
       return;
     }
@@ -482,6 +497,7 @@
       drag.v = sameV ? c.v : cv.x; drag.vText = sameV ? c.v_text : cv.text; drag.limitV = sameV ? null : cv.limit;
       render();
       requestPreview();
+      if (selected === drag.id && $("insp-t")) { $("insp-t").value = drag.tText; $("insp-v").value = drag.vText; }
       return;
     }
     if (scrubbing) { setPlayhead(xt(p.x)); return; }
@@ -1134,6 +1150,8 @@
   }
 
   window.fesincEditor = { state: () => S, idle: () => queue, select: pick, setPlayhead,
+    // true when the live re-solve shows the dragged point's current position
+    previewSettled: () => !drag || (!previewBusy && (drag.slow || drag.previewKey === dragKey(drag))),
     zoomTo: (t0, t1) => { view.t0 = t0; view.t1 = t1; clampView(); render(); } };
   wire();
   if (!TOKEN) status("no token in the address: open the URL that 'fesinc edit' printed", "error");
