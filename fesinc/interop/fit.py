@@ -28,7 +28,6 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from fractions import Fraction
-from typing import Any
 
 from fesinc.errors import ModelError
 
@@ -77,34 +76,15 @@ def fit_polyline(xs: Sequence[int], ys: Sequence[Fraction], tolerance: Fraction)
     tail = _Tail.build(xs, y, e)
     for i in range(n - 1):
         nxt = best[i] + 1  # every i is reached: the chord i-1 -> i is always admissible
-        xi, yi = xs[i], y[i]
-        # cone [lo_n/lo_d, hi_n/hi_d] with positive denominators; lo_d == 0: not yet bounded
-        lo_n = hi_n = 0
-        lo_d = hi_d = 0
         stop = n if tail is None else min(n, i + 1 + PYTHON_STEPS)
-        j = i + 1
-        while j < stop:
-            dx = xs[j] - xi
-            dy = y[j] - yi
-            # chord i -> j admissible: lo <= dy/dx <= hi (cone of samples strictly between)
-            if (nxt < best[j] and (lo_d == 0 or dy * lo_d >= lo_n * dx)
-                    and (hi_d == 0 or dy * hi_d <= hi_n * dx)):
-                best[j] = nxt
-                prev[j] = i
-                if tail is not None:
-                    tail.best[j] = nxt
-            # add sample j to the cone for longer chords
-            a, b = dy - e, dy + e
-            if lo_d == 0 or a * lo_d > lo_n * dx:
-                lo_n, lo_d = a, dx
-            if hi_d == 0 or b * hi_d < hi_n * dx:
-                hi_n, hi_d = b, dx
-            if lo_n * hi_d > hi_n * lo_d:  # empty: no later chord from i is admissible
-                break
-            j += 1
-        else:
-            if tail is not None and stop < n:  # the cone is still open: scan the rest in bulk
-                tail.scan(i, stop, lo_n / lo_d, hi_n / hi_d, nxt, best, prev)
+        chords, cone = _exact_scan(xs, y, e, i, stop, best, nxt)
+        for j in chords:
+            best[j] = nxt
+            prev[j] = i
+        if tail is not None:
+            tail.best[chords] = nxt
+            if cone is not None and stop < n:  # the cone is still open: scan the rest in bulk
+                tail.scan(i, stop, cone[0] / cone[1], cone[2] / cone[3], nxt, best, prev)
     kept: list[int] = []
     k = n - 1
     while k >= 0:
@@ -112,6 +92,36 @@ def fit_polyline(xs: Sequence[int], ys: Sequence[Fraction], tolerance: Fraction)
         k = prev[k]
     kept.reverse()
     return Fit(tuple(kept), polyline_error(xs, ys, kept))
+
+
+Cone = tuple[int, int, int, int]  # lo_n, lo_d, hi_n, hi_d
+
+
+def _exact_scan(xs: Sequence[int], y: Sequence[int], e: int, i: int, stop: int,
+                best: Sequence[int], nxt: int) -> tuple[list[int], Cone | None]:
+    """The admissible chords ``i -> j`` for ``i < j < stop`` that would improve ``best``
+    (``nxt < best[j]``), and the cone ``(lo_n, lo_d, hi_n, hi_d)`` of the samples up to
+    ``stop - 1`` (``None`` once it is empty: no later chord from ``i`` is admissible)."""
+    xi, yi = xs[i], y[i]
+    # cone [lo_n/lo_d, hi_n/hi_d] with positive denominators; lo_d == 0: not yet bounded
+    lo_n = hi_n = lo_d = hi_d = 0
+    out: list[int] = []
+    for j in range(i + 1, stop):
+        dx = xs[j] - xi
+        dy = y[j] - yi
+        # chord i -> j admissible: lo <= dy/dx <= hi (the cone of the samples strictly between)
+        if (nxt < best[j] and (lo_d == 0 or dy * lo_d >= lo_n * dx)
+                and (hi_d == 0 or dy * hi_d <= hi_n * dx)):
+            out.append(j)
+        # add sample j to the cone for longer chords
+        a, b = dy - e, dy + e
+        if lo_d == 0 or a * lo_d > lo_n * dx:
+            lo_n, lo_d = a, dx
+        if hi_d == 0 or b * hi_d < hi_n * dx:
+            hi_n, hi_d = b, dx
+        if lo_n * hi_d > hi_n * lo_d:
+            return out, None
+    return out, (lo_n, lo_d, hi_n, hi_d)
 
 
 #: Chords per start scanned in exact Python before a still-open cone goes to :class:`_Tail`
@@ -131,11 +141,14 @@ class _Tail:
     once, in :meth:`build`, so no product overflows), against every sample it spans.
     """
 
-    def __init__(self, x: Any, y: Any, e: int) -> None:
+    def __init__(self, xs: Sequence[int], y: Sequence[int], e: int) -> None:
         import numpy as np
 
-        self.x, self.y, self.e = x, y, e
-        self.best = np.full(len(x), len(x) + 1, dtype=np.int64)  # mirrors fit's `best`
+        self.xs, self.ys = xs, y  # the exact Python lists, for one-pass sweeps
+        self.x = np.asarray(xs, dtype=np.int64)
+        self.y = np.asarray(y, dtype=np.int64)
+        self.e = e
+        self.best = np.full(len(xs), len(xs) + 1, dtype=np.int64)  # mirrors fit's `best`
         self.best[0] = 1
 
     @classmethod
@@ -147,9 +160,7 @@ class _Tail:
         span = xs[-1] - xs[0]
         if big >= 2**50 or big * span >= 2**61:
             return None  # exact in Python only
-        import numpy as np
-
-        return cls(np.asarray(xs, dtype=np.int64), np.asarray(y, dtype=np.int64), e)
+        return cls(xs, y, e)
 
     def _admissible(self, i: int, j: int) -> bool:
         x, y = self.x, self.y
@@ -158,28 +169,6 @@ class _Tail:
         dy = y[i + 1:j] - y[i]
         line = dyj * dx  # the chord at sample k, times dx_j
         return bool(((dy - self.e) * dxj <= line).all() and (line <= (dy + self.e) * dxj).all())
-
-    def _sweep(self, i: int, chords: Any) -> list[int]:
-        """Which of the sorted ``chords`` from ``i`` are admissible: one exact pass."""
-        xs, ys, e = self.x.tolist(), self.y.tolist(), self.e
-        wanted = set(chords.tolist())
-        last = int(chords[-1])
-        xi, yi = xs[i], ys[i]
-        lo_n = hi_n = lo_d = hi_d = 0
-        out = []
-        for j in range(i + 1, last + 1):
-            dx, dy = xs[j] - xi, ys[j] - yi
-            if j in wanted and (lo_d == 0 or dy * lo_d >= lo_n * dx) and (
-                    hi_d == 0 or dy * hi_d <= hi_n * dx):
-                out.append(j)
-            a, b = dy - e, dy + e
-            if lo_d == 0 or a * lo_d > lo_n * dx:
-                lo_n, lo_d = a, dx
-            if hi_d == 0 or b * hi_d < hi_n * dx:
-                hi_n, hi_d = b, dx
-            if lo_n * hi_d > hi_n * lo_d:
-                break
-        return out
 
     def scan(self, i: int, start: int, lo: float, hi: float, nxt: int,
              best: list[int], prev: list[int]) -> None:
@@ -216,7 +205,9 @@ class _Tail:
                 # exact checks: one per chord in int64 (work ~ its span), or one exact sweep
                 # over the cone (~ 100x dearer per sample) when there are many
                 per_chord = int(found.sum()) - len(found) * i
-                good = (self._sweep(i, found) if 100 * (int(found[-1]) - i) < per_chord
+                last = int(found[-1])
+                good = (_exact_scan(self.xs, self.ys, e, i, last + 1, best, nxt)[0]
+                        if 100 * (last - i) < per_chord
                         else [int(jj) for jj in found if self._admissible(i, int(jj))])
                 for jj in good:
                     best[jj] = nxt
