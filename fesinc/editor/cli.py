@@ -43,3 +43,6 @@ def register(app: typer.Typer) -> None:
         if not no_browser:
             threading.Timer(0.3, webbrowser.open, args=(server.url,)).start()
         server.serve()
+        if editor.dirty and editor.session.path is not None:
+            note(f"unsaved changes are kept in {recovery_path(editor.session.path)}; "
+                 f"'fesinc edit {file}' offers them back")

@@ -266,6 +266,8 @@
     }
 
     const related = relatedCps();
+    const allDomains = $("all-domains").checked;
+    const light = drag && drag.moved && S.cps.length > 200;  // big models: keep drags fluid
     const conflictCps = new Set(conflict ? [...conflict.cps, ...conflict.attempt] : []);
 
     S.parameters.forEach((p) => {
@@ -283,7 +285,7 @@
       // domain bars (the paper's Figure 4): time domain across, value domain up and down
       for (const c of [...pts].sort((a, b) => (a.id === selected) - (b.id === selected))) {
         const isSel = c.id === selected;
-        if (!$("all-domains").checked && !isSel) continue;
+        if ((!allDomains || light) && !isSel) continue;
         const [tlo, thi] = bounds(`${c.id}.t`), [vlo, vhi] = bounds(`${c.id}.v`);
         const x = tx(c.t), y = vy(p.name, c.v), cls = `dom${isSel ? " sel" : ""}`;
         const w = isSel ? 7 : 5;
@@ -793,11 +795,16 @@
     $("insp-delete").onclick = () => deleteCp(c.id);
   }
 
+  let idPattern = null, idPatternFor = null;
   function sentence(text) {
-    // the CP ids in a describe() sentence, highlighted
+    // the CP ids in a describe() sentence, highlighted (one pattern per state)
     const frag = document.createDocumentFragment();
-    const ids = [...cpById.keys()].sort((a, b) => b.length - a.length);
-    const re = ids.length ? new RegExp(`\\b(${ids.map((s) => s.replace(/[-]/g, "\\-")).join("|")})\\b`, "g") : null;
+    if (idPatternFor !== S) {
+      const ids = [...cpById.keys()].sort((a, b) => b.length - a.length);
+      idPattern = ids.length ? new RegExp(`(?<![\\w-])(${ids.map((x) => x.replace(/-/g, "\\-")).join("|")})(?![\\w-])`, "g") : null;
+      idPatternFor = S;
+    }
+    const re = idPattern;
     let last = 0;
     if (re) for (const m of text.matchAll(re)) {
       frag.appendChild(document.createTextNode(text.slice(last, m.index)));
@@ -818,7 +825,8 @@
     // conflicting ones first, then the selected point's, then the rest
     const rank = (c) => (conflictIds.has(c.id) ? 0 : selected && c.cps.includes(selected) ? 1 : 2);
     list.sort((a, b) => rank(a) - rank(b));
-    for (const c of list) {
+    const LIMIT = 150;  // beyond this the list is a haystack: filter by a point instead
+    for (const c of list.slice(0, LIMIT)) {
       const li = document.createElement("li");
       li.dataset.constraint = c.id;
       if (conflictIds.has(c.id)) li.classList.add("conflict");
@@ -849,6 +857,12 @@
       li.onclick = () => { selectedConstraint = selectedConstraint === c.id ? null : c.id; constraintList(); render(); };
       li.onmouseenter = () => { hoverConstraint = c.id; render(); };
       li.onmouseleave = () => { hoverConstraint = null; render(); };
+      ul.appendChild(li);
+    }
+    if (list.length > LIMIT) {
+      const li = document.createElement("li");
+      li.className = "muted small";
+      li.textContent = `… and ${list.length - LIMIT} more: select a point and tick "only those on the selected point"`;
       ul.appendChild(li);
     }
   }
