@@ -190,8 +190,10 @@ class Session:
 
     def move(self, cp_id: str, t: NumberLike | None = None,
              v: NumberLike | None = None) -> MoveResult:
-        """Move a CP: each given coordinate is clamped into its current domain, then the
-        rest of the animation is re-solved by the strategy with it fixed."""
+        """Move a CP: the time (then the value) is clamped into its domain given what is
+        placed before it, then the rest of the animation is re-solved by the strategy
+        with them fixed. Moving a frozen coordinate leaves it where it is (its domain is
+        its value); a move that changes nothing adds no history."""
         model = self._state.model
         cp = model.cp.get(cp_id)
         if cp is None:
@@ -203,23 +205,14 @@ class Session:
             requested[f"{cp_id}.v"] = to_fraction(v, "v")
         if not requested:
             raise ModelError("give a time t, a value v or both", where="move")
-        applied = {name: self._clamp(name, x) for name, x in requested.items()}
-        current = model.assignment()
-        if all(current[name] == x for name, x in applied.items()):
-            return MoveResult(requested, applied, ())
         st = self._state
-        sol = resolve(model, model.strategy, st.backend, fixed=applied, domains=st.domains,
-                      suspects=applied)
-        self._commit(f"move {cp_id}", _State(sol.model, st.backend, st.domains))
+        sol = resolve(model, model.strategy, st.backend, targets=requested, domains=st.domains,
+                      suspects=requested)
+        values = sol.model.assignment()
+        applied = {name: values[name] for name in requested}
+        if sol.changed:
+            self._commit(f"move {cp_id}", _State(sol.model, st.backend, st.domains))
         return MoveResult(requested, applied, tuple(n for n in sol.changed if n not in applied))
-
-    def _clamp(self, name: str, x: Fraction) -> Fraction:
-        lo, hi = self._state.domains.bounds[name]
-        if lo is not None and x < lo:
-            return lo
-        if hi is not None and x > hi:
-            return hi
-        return x
 
     def add_cp(self, parameter: str, t: NumberLike, v: NumberLike, id: str | None = None) -> str:
         """Add a control point; returns its id (``<parameter>_<k>`` unless given)."""

@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import random
 import weakref
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import NoReturn
@@ -49,6 +49,10 @@ from fesinc.strategies.registry import ValueChoice, get_order, get_value
 
 Bounds = tuple[Fraction, Fraction]
 RADII: tuple[int | None, ...] = (1, 2, 4, 8, 16, None)  # neighbourhood growth; None: all
+BOUNDER = "interval"  # the backend asked for outer bounds of neighbourhoods
+OUTER_RADIUS = 3  # neighbourhood of an outer backend's local domains
+SETTLE_ROUNDS = 4  # growth rounds of a group put back to its tentative values
+SETTLE_SIZE = 24  # and its largest size
 
 
 @dataclass(frozen=True)
@@ -89,6 +93,7 @@ class _Graph:
                 hi[i] = b
         self.lo = lo
         self.hi = hi
+        self.start: tuple[Callable[[], object], list[Bounds]] | None = None
 
 
 _GRAPHS: list[tuple[weakref.ref[LinearSystem], _Graph]] = []
@@ -104,6 +109,19 @@ def _graph(system: LinearSystem) -> _Graph:
     return g
 
 
+def _bounder(backend: Backend) -> Backend:
+    """The backend for outer bounds of neighbourhoods: ``interval`` (bounds propagation,
+    the pre-filter DESIGN.md gives it) when registered and available, else ``backend``."""
+    from fesinc.backends import registry
+
+    if backend.name == BOUNDER:
+        return backend
+    try:
+        return registry.get(BOUNDER)
+    except (LookupError, ImportError):
+        return backend
+
+
 def exact_backends(system: LinearSystem) -> list[str]:
     """Available backends whose domains are exact (or lattice) on ``system``."""
     from fesinc.backends import registry
@@ -117,8 +135,8 @@ class _Run:
     """One re-solve. Variables are numbered as in the model's system."""
 
     def __init__(self, model: Model, strategy: Strategy, backend: Backend,
-                 pins: Mapping[str, Fraction], domains: Domains | None,
-                 suspects: Iterable[str] | None) -> None:
+                 pins: Mapping[str, Fraction], targets: Mapping[str, Fraction],
+                 domains: Domains | None, suspects: Iterable[str] | None) -> None:
         self.model = model
         self.strategy = strategy
         self.choice: ValueChoice = get_value(strategy.value)
@@ -131,6 +149,7 @@ class _Run:
         self.index = system.index
         self.tol = backend.capabilities.tolerance
         self.exact_kind = backend.capabilities.kind_for(system) is not DomainKind.OUTER
+        self.bounder = _bounder(backend)
         prev = model.assignment()
         self.prev = [prev[n] for n in self.names]
         self.T = list(self.prev)
@@ -142,38 +161,47 @@ class _Run:
             self.assigned[i] = x
             self.T[i] = x
         self.pins = {self.index[n] for n in pins}
+        self.targets = {self.index[n]: x for n, x in targets.items()
+                        if self.index[n] not in self.assigned}
         self.D = self._initial_domains(domains)
         if suspects is None:
             rows: Iterable[int] = range(len(system.rows))
         else:
-            rows = {r for n in (*suspects, *pins) for r in self.g.var_rows[self.index[n]]}
+            rows = {r for n in (*suspects, *pins, *targets)
+                    for r in self.g.var_rows[self.index[n]]}
         self.violated = {r for r in rows if self._broken(r, self.T)}
         self.checked = set(self.violated)
         self.W: list[Fraction] | None = None
         self.fresh: set[int] = set()  # variables whose D the backend gave under the current A
+        # the given domains are exact for the assignment as it starts (frozen values only)
+        self.exact_D = (not pins and domains is not None and domains.feasible
+                        and domains.kind is DomainKind.EXACT)
 
     # --- helpers -------------------------------------------------------------------------
 
     def _initial_domains(self, domains: Domains | None) -> list[Bounds]:
-        model = self.model
-        out: list[Bounds] = []
+        """Bounds to start from: the rows' own single-variable bounds, narrowed by known
+        exact or outer domains (cached: a session passes the same domains every drag)."""
         use = (domains is not None and domains.feasible
                and domains.kind is not DomainKind.LATTICE)
-        for i, name in enumerate(self.names):
-            cp_id, coord = name.rsplit(".", 1)
-            if coord == "t":
-                lo, hi = Fraction(0), model.duration
-            else:
-                p = model.parameter[model.cp[cp_id].parameter]
-                lo, hi = p.lo, p.hi
-            glo, ghi = self.g.lo[i], self.g.hi[i]
-            lo = lo if glo is None else max(lo, glo)
-            hi = hi if ghi is None else min(hi, ghi)
-            if use and domains is not None and name in domains.bounds:
-                dlo, dhi = domains.bounds[name]
-                lo = lo if dlo is None else max(lo, dlo)
-                hi = hi if dhi is None else min(hi, dhi)
-            out.append((lo, hi) if lo <= hi else (hi, hi))
+        key = domains if use else None
+        cached = self.g.start
+        if cached is not None and cached[0]() is key:
+            out = list(cached[1])
+        else:
+            out = []
+            bounds = domains.bounds if use and domains is not None else {}
+            for i, name in enumerate(self.names):
+                glo, ghi = self.g.lo[i], self.g.hi[i]
+                # every variable has finite single-variable rows (time, value range)
+                lo = glo if glo is not None else Fraction(0)
+                hi = ghi if ghi is not None else lo
+                if name in bounds:
+                    dlo, dhi = bounds[name]
+                    lo = lo if dlo is None else max(lo, dlo)
+                    hi = hi if dhi is None else min(hi, dhi)
+                out.append((lo, hi) if lo <= hi else (hi, hi))
+            self.g.start = (weakref.ref(key) if key is not None else lambda: None, list(out))
         for i, x in self.assigned.items():
             out[i] = (x, x)
         return out
@@ -207,7 +235,7 @@ class _Run:
         return ball, True
 
     def _local(self, free: set[int], values: list[Fraction] | None
-               ) -> tuple[LinearSystem, dict[str, Fraction], list[int]]:
+               ) -> tuple[LinearSystem, dict[str, Fraction]]:
         """The rows touching ``free``; the other variables in them are fixed to ``values``
         (inner) or, with ``values=None``, bounded by their known domains (outer)."""
         rows = sorted({r for v in free for r in self.g.var_rows[v]})
@@ -229,76 +257,171 @@ class _Run:
                 lo, hi = self.D[i]
                 out.append(Row(((local[i], one),), lo, hi, f"bound:{self.names[i]}",
                                Source.FIXED))
-        return LinearSystem(tuple(self.names[i] for i in used), tuple(out)), fixed, used
+        return LinearSystem(tuple(self.names[i] for i in used), tuple(out)), fixed
 
-    def _domains(self, system: LinearSystem, fixed: Mapping[str, Fraction]) -> Domains | None:
+    def _domains(self, system: LinearSystem, fixed: Mapping[str, Fraction],
+                 backend: Backend | None = None) -> Domains | None:
         try:
-            return self.backend.domains(system, fixed)
+            return (backend or self.backend).domains(system, fixed)
         except BackendFailedError:
             return None
 
+    def _outer_domains(self, system: LinearSystem) -> Domains | None:
+        """Outer bounds of a local system: any superset serves, so the propagator
+        answers when it is available (a fraction of an LP's cost), else the backend."""
+        return self._domains(system, {}, self.bounder)
+
+    def _witness(self, system: LinearSystem, fixed: Mapping[str, Fraction], ball: set[int],
+                 base: list[Fraction]) -> list[Fraction] | None:
+        """``base`` with the ball's values from a backend witness, exactly checked."""
+        try:
+            res = self.backend.feasible(system, fixed)
+        except BackendFailedError:
+            return None
+        if res.status is not Status.FEASIBLE or res.witness is None:
+            return None
+        W = list(base)
+        for i in ball:
+            W[i] = Fraction(res.witness[self.names[i]])
+        for name, x in fixed.items():
+            W[self.index[name]] = x
+        if evaluate(system, {n: W[self.index[n]] for n in system.variables}):
+            return None
+        return W
+
     # --- the witness ---------------------------------------------------------------------
 
-    def repair(self, extra: Mapping[int, Fraction]) -> list[Fraction] | None:
-        """An exact solution with the assignment so far plus ``extra``, equal to the
-        tentative values (assigned + previous) away from the rows they break; None when
-        there is none (or the backend cannot say)."""
-        T = self.T
-        if extra:
-            T = list(T)
-            for i, x in extra.items():
-                T[i] = x
-        touched = {r for i in extra for r in self.g.var_rows[i]}
-        broken = {r for r in self.violated if r not in touched}
-        broken |= {r for r in touched if self._broken(r, T)}
-        if not broken:
-            return T
-        seeds = set()
-        for r in broken:
-            free = [i for i in self.g.row_vars[r] if self._free(i) and i not in extra]
-            if not free:
-                return None  # a broken row with every variable set: refuted exactly
-            seeds.update(free)
-        for radius in (0, *RADII):
-            ball, whole = self._ball(seeds, radius, extra)
-            system, fixed, _ = self._local(ball, T)
-            try:
-                res = self.backend.feasible(system, fixed)
-            except BackendFailedError:
-                return None
-            if res.status is Status.FEASIBLE and res.witness is not None:
-                W = list(T)
-                for i in ball:
-                    W[i] = Fraction(res.witness[self.names[i]])
-                local = {n: W[self.index[n]] for n in system.variables}
-                if not evaluate(system, local):
-                    return W
-                return None
-            if res.status is Status.UNKNOWN or whole:
-                return None
+    def initial_witness(self) -> list[Fraction] | None:
+        """An exact solution of the assignment so far near the tentative values."""
+        if not self.violated:
+            return list(self.T)
+        seeds: set[int] = set()
+        for r in self.violated:
+            seeds.update(i for i in self.g.row_vars[r] if self._free(i))
+        for radius in (2, 8, None):
+            ball, whole = self._ball(seeds, radius)
+            system, fixed = self._local(ball, self.T)
+            W = self._witness(system, fixed, ball, self.T)
+            if W is not None or whole:
+                return W
         return None
 
-    def attainable(self, i: int, points: Iterable[Fraction]) -> bool:
-        """Are all ``points`` attainable for variable ``i`` (updates ``W`` to prove it)?"""
-        for x in points:
-            if self.W is not None and self.W[i] == x:
-                continue
-            W = self.repair({i: x})
-            if W is None:
+    def cheap(self, i: int, x: Fraction) -> bool:
+        """Is ``x`` attainable for ``i`` by what is known, without a solver call?
+
+        ``W`` with ``i = x``, and the variables of the rows that breaks put back to their
+        tentative values (a group: synchronised times move together), checked exactly.
+        """
+        W = self.W
+        if W is None:
+            return False
+        return W[i] == x or self._settle(W, i, x)
+
+    def _settle(self, W: list[Fraction], i: int, x: Fraction) -> bool:
+        """Set ``W[i] = x`` and pull the free variables of the rows that breaks back to
+        their tentative values, growing the group while that helps; keep the change
+        when every row holds (exactly), undo it otherwise."""
+        T = self.T
+        old = {i: W[i]}
+        W[i] = x
+        broken = {r for r in self.g.var_rows[i] if self._broken(r, W)}
+        for _ in range(SETTLE_ROUNDS):
+            if not broken:
+                return True
+            grow = {u for r in broken for u in self.g.row_vars[r]
+                    if u not in old and self._free(u) and W[u] != T[u]}
+            if not grow or len(old) + len(grow) > SETTLE_SIZE:
+                break
+            for u in grow:
+                old[u] = W[u]
+                W[u] = T[u]
+            touched = broken | {r for u in grow for r in self.g.var_rows[u]}
+            broken = {r for r in touched if self._broken(r, W)}
+        if not broken:
+            return True
+        for v, y in old.items():
+            W[v] = y
+        return False
+
+    def attain(self, i: int, x: Fraction, radius: int | None = None,
+               inside: bool = False) -> bool:
+        """Prove ``x`` attainable for ``i`` under the assignment so far, updating ``W``.
+
+        The backend sees the rows around ``i`` and those ``x`` breaks, the rest fixed
+        to ``W``: first their domains (the system is feasible, so no infeasibility — and
+        no costly explanation — is ever asked for), then, when ``x`` lies inside, a
+        witness with ``i = x``. ``inside``: a caller's ``refine`` showed ``x`` inside at
+        ``radius`` already.
+        """
+        if self.cheap(i, x):
+            return True
+        W = self.W
+        if W is None:
+            return False
+        seeds = {i}
+        if not inside:
+            old, W[i] = W[i], x
+            for r in self.g.var_rows[i]:
+                if self._broken(r, W):
+                    seeds.update(v for v in self.g.row_vars[r] if self._free(v))
+            W[i] = old
+        radii = RADII[RADII.index(radius):] if inside else (0, *RADII)
+        for rad in radii:
+            ball, whole = self._ball(seeds, rad)
+            system, fixed = self._local(ball, W)
+            if self.exact_kind and not inside:
+                d = self._domains(system, fixed)
+                if d is None or not d.feasible:
+                    return False
+                lo, hi = self._ends(d, self.names[i], i)
+                if not lo - self.tol <= x <= hi + self.tol:
+                    if whole:
+                        return False
+                    continue
+            fixed[self.names[i]] = x
+            ball.discard(i)
+            found = self._witness(system, fixed, ball, W)
+            if found is not None:
+                self._pull_back(found, ball, i)
+                self.W = found
+                return True
+            if whole or (self.exact_kind and not inside):
                 return False
-            self.W = W
-        return True
+            inside = False  # a float end: let the domains decide on a larger neighbourhood
+        return False
+
+    def _pull_back(self, W: list[Fraction], ball: Iterable[int], hold: int) -> None:
+        """Put the witness's variables back to their tentative values where that keeps
+        every row (a solver's vertex moves more than it must); ``hold`` stays.
+
+        All at once, then the variables of every row that breaks go back to the
+        witness's values, until no row breaks (at worst: the witness itself).
+        """
+        T = self.T
+        mine = {v: W[v] for v in ball if v != hold and W[v] != T[v]}
+        for v in mine:
+            W[v] = T[v]
+        touched = {r for v in mine for r in self.g.var_rows[v]}
+        while touched:
+            broken = {r for r in touched if self._broken(r, W)}
+            back = {u for r in broken for u in self.g.row_vars[r]
+                    if u in mine and W[u] != mine[u]}
+            for u in back:
+                W[u] = mine[u]
+            touched = broken | {r for u in back for r in self.g.var_rows[u]}
+            if not back:
+                break
 
     # --- domains -------------------------------------------------------------------------
 
-    def refine(self, i: int) -> Bounds:
-        """Bounds of ``i`` on which the value choice is exact (exact backends), from
-        inner/outer neighbourhood domains grown until they agree."""
+    def refine(self, i: int, prev: Fraction, choice: ValueChoice) -> tuple[Bounds, int | None]:
+        """Bounds of ``i`` on which ``choice`` is exact (exact backends), from inner/outer
+        neighbourhood domains grown until they agree; and the radius that settled it."""
         assert self.W is not None
         tol = self.tol
         for radius in RADII:
             ball, whole = self._ball((i,), radius)
-            inner_sys, fixed, _ = self._local(ball, self.W)
+            inner_sys, fixed = self._local(ball, self.W)
             if self.backend.capabilities.kind_for(inner_sys) is DomainKind.OUTER:
                 break
             inner = self._domains(inner_sys, fixed)
@@ -307,16 +430,17 @@ class _Run:
             ilo, ihi = self._ends(inner, self.names[i], i)
             if whole:
                 self._tighten(ball, inner)
-                return ilo, ihi
-            outer_sys, _, _ = self._local(ball, None)
-            outer = self._domains(outer_sys, {})
+                return (ilo, ihi), radius
+            outer_sys, _ = self._local(ball, None)
+            outer = self._outer_domains(outer_sys)
             if outer is not None and outer.feasible:
                 self._tighten(ball, outer)
             lo, hi = self.D[i]
-            needs = self.choice.needs(lo, hi, self.prev[i])
+            needs = choice.needs(lo, hi, prev)
             if all(ilo - tol <= x <= ihi + tol for x in needs):
-                return (max(lo, ilo) if lo < ilo else lo, min(hi, ihi) if hi > ihi else hi)
-        return self.component_domains(i)
+                return (max(lo, ilo) if lo < ilo else lo,
+                        min(hi, ihi) if hi > ihi else hi), radius
+        return self.component_domains(i), None
 
     def _ends(self, d: Domains, name: str, i: int) -> Bounds:
         lo, hi = d.bounds[name]
@@ -331,11 +455,22 @@ class _Run:
             if nlo <= nhi:
                 self.D[v] = (nlo, nhi)
 
+    def outer_local(self, i: int) -> Bounds:
+        """Outer bounds of ``i`` from its neighbourhood with the border inside its known
+        bounds (an outer backend: any superset is as good a domain as it gives; the
+        witness then decides what is attainable)."""
+        ball, _ = self._ball((i,), OUTER_RADIUS)
+        system, _ = self._local(ball, None)
+        d = self._outer_domains(system)
+        if d is not None and d.feasible:
+            self._tighten(ball, d)
+        return self.D[i]
+
     def component_domains(self, i: int) -> Bounds:
         """The backend's domains of ``i``'s whole component under the assignment so far."""
         if i not in self.fresh:
             ball, _ = self._ball((i,), None)
-            system, fixed, _ = self._local(ball, self.T)
+            system, fixed = self._local(ball, self.T)
             d = self._domains(system, fixed)
             if d is None or not d.feasible:
                 self.dead_end(i, "its domain is empty given the values chosen so far")
@@ -361,6 +496,7 @@ class _Run:
         self.assigned[i] = x
         self.D[i] = (x, x)
         self.fresh = set()
+        self.exact_D = False
         if self.T[i] != x:
             self.T[i] = x
             for r in self.g.var_rows[i]:
@@ -369,37 +505,35 @@ class _Run:
                 else:
                     self.violated.discard(r)
 
-    def pick(self, i: int, rng: random.Random) -> Fraction:
+    def pick(self, i: int, rng: random.Random, choice: ValueChoice,
+             prev: Fraction) -> Fraction:
         lo, hi = self.D[i]
-        prev = self.prev[i]
-        if not self.attainable(i, self.choice.needs(lo, hi, prev)):
+        radius: int | None = None
+        if not self.exact_D and not all(self.cheap(i, x) for x in choice.needs(lo, hi, prev)):
             if self.exact_kind and self.W is not None:
-                lo, hi = self.refine(i)
+                (lo, hi), radius = self.refine(i, prev, choice)
+            elif self.W is not None:
+                lo, hi = self.outer_local(i)
             else:
                 lo, hi = self.component_domains(i)
-        x = self.choice.choose(lo, hi, prev, rng)
-        if self.W is not None and self.W[i] == x:
-            return x
-        W = self.repair({i: x})
-        if W is not None:
-            self.W = W
-            return x
-        if self.W is None or not self.exact_kind:
-            self.W = None  # outer: carry on unproven; the final check decides
+        x = choice.choose(lo, hi, prev, rng)
+        if self.W is not None and self.tol and abs(x - self.W[i]) <= self.tol:
+            x = self.W[i]  # the same value to a float backend, and exact
+        if self.W is None:
+            return x  # no witness (an outer backend): carry on unproven, the final check decides
+        if self.attain(i, x, radius, inside=radius is not None and self.exact_kind):
             return x
         return self.nudge(i, x)
 
     def nudge(self, i: int, x: Fraction) -> Fraction:
-        """A float end that fails the exact check: move towards ``W[i]`` (exact) until
-        the result checks."""
+        """A value the backend allowed that does not check exactly (a float end, an outer
+        domain): move it towards ``W[i]``, which is exact, until it checks."""
         assert self.W is not None
         w = self.W[i]
         for frac in (Fraction(1, 10**6), Fraction(1, 1000), Fraction(1, 2)):
             a, b = sorted((x + (w - x) * frac / 2, x + (w - x) * frac))
             y = simplest_between(a, b)
-            W = self.repair({i: y})
-            if W is not None:
-                self.W = W
+            if self.attain(i, y):
                 return y
         return w
 
@@ -411,18 +545,21 @@ class _Run:
                 raise InconsistentError(f"the fixed and frozen values break {row.origin}",
                                         conflict=[row.origin, *pinned])
         keeps = self.choice.keeps_previous
-        if not (keeps and not self.violated):
-            self.W = self.repair({})
+        if self.targets or not (keeps and not self.violated):
+            self.W = self.initial_witness()
             if self.W is None and self.exact_kind:
                 self._no_witness()
             rng = random.Random(self.strategy.seed)
+            closest = get_value("closest")
+            for i, x in self.targets.items():
+                self.assign(i, self.pick(i, rng, closest, x))
             for name in variable_order(self.model, self.strategy.order):
                 i = self.index[name]
                 if not self._free(i):
                     continue
                 if keeps and not self.violated:
                     break  # the shortcut: every remaining previous value is kept
-                self.assign(i, self.pick(i, rng))
+                self.assign(i, self.pick(i, rng, self.choice, self.prev[i]))
         return self.finish()
 
     def _no_witness(self) -> None:
@@ -459,8 +596,14 @@ class _Run:
 
 def resolve(model: Model, strategy: Strategy | None = None,
             backend: str | Backend | None = None, *, fixed: Mapping[str, Fraction] | None = None,
-            domains: Domains | None = None, suspects: Iterable[str] | None = None) -> Solution:
+            targets: Mapping[str, Fraction] | None = None, domains: Domains | None = None,
+            suspects: Iterable[str] | None = None) -> Solution:
     """Re-solve ``model`` by ``strategy`` (default: the model's own) with ``fixed`` pinned.
+
+    ``targets``: variables to place first, in the given order, each at the point of
+    its domain (under the ones placed before) closest to the value given — a drag:
+    a value outside its domain is clamped to the nearest end. They then stay fixed
+    while the rest is re-solved.
 
     ``domains``: known domains of ``model`` (with its freezes, without ``fixed``) from
     an exact or outer backend, which the engine uses as bounds to start from.
@@ -471,7 +614,8 @@ def resolve(model: Model, strategy: Strategy | None = None,
     the engine to a dead end.
     """
     b = backend_for(backend, model)
-    run = _Run(model, strategy or model.strategy, b, dict(fixed or {}), domains, suspects)
+    run = _Run(model, strategy or model.strategy, b, dict(fixed or {}), dict(targets or {}),
+               domains, suspects)
     return run.run()
 
 

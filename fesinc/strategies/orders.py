@@ -32,7 +32,12 @@ def value_first(model: Model) -> SortKey:
 def left_to_right(model: Model) -> SortKey:
     """By the CP's current time, across parameters (a CP's ``t`` before its ``v``)."""
     cps = model.cp
-    return lambda var: (cps[split_variable(var)[0]].t,)
+
+    def key(var: str) -> tuple[Any, ...]:
+        t = cps[split_variable(var)[0]].t
+        return (float(t), t)
+
+    return key
 
 
 @order("by_parameter")
@@ -54,7 +59,8 @@ def variable_order(model: Model, spec: str | tuple[str, ...]) -> list[str]:
 
     def fallback(var: str) -> tuple[Any, ...]:
         cp, coord = split_variable(var)
-        return (cps[cp].t, coord != "t", position[cp])
+        t = cps[cp].t
+        return (float(t), t, coord != "t", position[cp])  # floats compare fast, then exact
 
     variables = list(model.variables)
     if isinstance(spec, tuple):
