@@ -243,10 +243,15 @@ def _lower_graph(system: LinearSystem) -> _Graph:
         else:
             continue
         lo, hi = row.lo, row.hi
-        a = None if lo is None else lo / c
-        b = None if hi is None else hi / c
-        if c < 0:
-            a, b = b, a
+        if c == 1:
+            a, b = lo, hi
+        elif c == -1:
+            a, b = (None if hi is None else -hi), (None if lo is None else -lo)
+        else:
+            a = None if lo is None else lo / c
+            b = None if hi is None else hi / c
+            if c < 0:
+                a, b = b, a
         # x_i - x_j in [a, b]:  x_i <= x_j + b (edge j->i), x_j <= x_i - a (edge i->j)
         if b is not None:
             src.append(j)
@@ -259,7 +264,7 @@ def _lower_graph(system: LinearSystem) -> _Graph:
             weight.append(-a)
             erow.append(k)
     den = _lcm_of_denominators(weight)
-    ints = [int(w * den) for w in weight]
+    ints = [w.numerator * (den // w.denominator) for w in weight]
     largest = max(map(abs, ints), default=0)
     dtype: Any = np.int64 if largest * (n + 2) < _INT64_SAFE else object
     return _Graph(n, np.asarray(src, dtype=np.int64), np.asarray(dst, dtype=np.int64), ints,
