@@ -7,6 +7,7 @@ write the documentation's screenshots of ``examples/scene.json`` into DIR.
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 from collections.abc import Callable, Iterator
@@ -81,9 +82,19 @@ class Running:
         return st
 
     def cp_xy(self, cp: str) -> tuple[float, float]:
-        box = self.page.locator(f"#cp-{cp}").bounding_box()
-        assert box is not None
-        return box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+        """The centre of a point as drawn now (measured in one go: the page redraws often)."""
+        self.page.wait_for_function("window.fesincEditor.previewSettled()")
+        x, y = self.page.evaluate("id => { const r = document.getElementById(id)"
+                                  ".getBoundingClientRect(); return [r.x + r.width / 2, "
+                                  "r.y + r.height / 2]; }", f"cp-{cp}")
+        return float(x), float(y)
+
+    def box(self, selector: str) -> dict[str, float]:
+        """The bounding box of the element ``selector`` as drawn now."""
+        box: dict[str, float] = self.page.evaluate(
+            "s => { const r = document.querySelector(s).getBoundingClientRect(); "
+            "return {x: r.x, y: r.y, width: r.width, height: r.height}; }", selector)
+        return box
 
     def close(self) -> None:
         self.context.close()
@@ -120,8 +131,7 @@ def test_drag_refuse_undo_save_reload(run: Running, smile: Path) -> None:
 
     # drag ly1 straight up, far beyond the top of its value domain
     x, y = run.cp_xy("ly1")
-    top = page.locator('[data-dom="ly1.v"]').bounding_box()
-    assert top is not None
+    top = run.box('[data-dom="ly1.v"]')
     page.mouse.move(x, y)
     page.mouse.down()
     for k in range(1, 11):
@@ -187,6 +197,7 @@ def test_drag_refuse_undo_save_reload(run: Running, smile: Path) -> None:
 
 def test_live_re_solve_while_dragging_agrees_with_the_release(run: Running) -> None:
     page = run.page
+    page.evaluate("window.fesincEditor.setLivePatience(60000)")  # a loaded CI machine is slow
     x, y = run.cp_xy("ly1")
     ry = run.cp_xy("ry1")[1]
     page.mouse.move(x, y)
@@ -209,8 +220,7 @@ def test_shift_drag_in_time_stays_inside_the_time_domain(run: Running) -> None:
     st = run.state()
     thi_text = st["domains"]["bounds"]["ly2.t"][3]
     x, y = run.cp_xy("ly2")
-    bar = page.locator('[data-dom="ly2.t"]').bounding_box()
-    assert bar is not None
+    bar = run.box('[data-dom="ly2.t"]')
     page.mouse.move(x, y)
     page.mouse.down()
     page.keyboard.down("Shift")
@@ -245,6 +255,7 @@ def test_screenshots_of_the_scene(browser: Any, tmp_path: Path) -> None:
     run = Running(browser, scene, width=1600, height=960)
     page = run.page
     try:
+        page.evaluate("window.fesincEditor.setLivePatience(60000)")
         page.evaluate("window.fesincEditor.zoomTo(-0.05, 5.2)")
         page.evaluate("window.fesincEditor.setPlayhead(1.2)")
         page.locator("#cp-s1_ly2").click()
@@ -335,3 +346,58 @@ def test_the_page_keeps_to_its_content_security_policy(browser: Any, smile: Path
     finally:
         context.close()
         server.stop()
+
+
+def test_a_failed_move_puts_the_point_back(run: Running, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The page never keeps a position the session did not take."""
+    from fesinc.errors import DeadEndError
+
+    def dead_end(*args: object, **kwargs: object) -> None:
+        raise DeadEndError("the strategy reached an empty domain", variable="ly2.t",
+                           backend="interval")
+
+    monkeypatch.setattr(run.server.editor.session, "move", dead_end)
+    page = run.page
+    x, y = run.cp_xy("ly2")
+    page.mouse.move(x, y)
+    page.mouse.down()
+    for k in range(1, 6):
+        page.mouse.move(x + 15 * k, y)
+    assert run.cp_xy("ly2")[0] > x + 20
+    run.do(page.mouse.up)
+    back = run.cp_xy("ly2")
+    assert abs(back[0] - x) < 0.5 and abs(back[1] - y) < 0.5
+    assert "empty domain" in page.locator("#status").inner_text()
+    assert not run.state()["dirty"]
+
+
+def test_the_face_follows_the_playhead(browser: Any, tmp_path: Path) -> None:
+    doc = {
+        "fesinc": 1, "name": "jaw", "duration": 2,
+        "parameters": [{"name": "open_jaw", "range": [0, 1]},
+                       {"name": "mouth_l_y", "range": [-1, 1]},
+                       {"name": "tongue_out", "range": [0, 1]}],
+        "control_points": [
+            {"id": "j0", "parameter": "open_jaw", "t": 0, "v": 0},
+            {"id": "j1", "parameter": "open_jaw", "t": 1, "v": 1},
+            {"id": "m0", "parameter": "mouth_l_y", "t": 0, "v": 0},
+            {"id": "m1", "parameter": "mouth_l_y", "t": 1, "v": 0.8},
+            {"id": "k0", "parameter": "tongue_out", "t": 0, "v": 0.25}],
+    }
+    path = tmp_path / "jaw.json"
+    path.write_text(json.dumps(doc), encoding="utf-8")
+    run = Running(browser, path)
+    try:
+        page = run.page
+        shapes = "() => [...document.querySelectorAll('#face path')].map(p => p.getAttribute('d'))"
+        page.evaluate("window.fesincEditor.setPlayhead(0)")
+        closed = page.evaluate(shapes)
+        page.evaluate("window.fesincEditor.setPlayhead(1)")
+        opened = page.evaluate(shapes)
+        assert closed[0] != opened[0], "the chin drops with open_jaw"
+        assert sum(a != b for a, b in zip(closed, opened, strict=True)) >= 3  # chin, lips
+        assert "tongue_out = 0.25" in page.locator("#others").inner_text()
+        assert "open_jaw" not in page.locator("#others").inner_text()
+        assert run.errors == []
+    finally:
+        run.close()

@@ -197,7 +197,10 @@
       .then((data) => {
         previewBusy = false;
         if (drag !== d) return;  // released meanwhile: the real answer will come
-        if (performance.now() - started > 400) d.slow = true;
+        if (performance.now() - started > api.livePatience) {
+          // too slow to follow the pointer: show the others at rest rather than lagging
+          d.slow = true; d.preview = null; render(); return;
+        }
         if (data) { d.preview = data.preview; d.previewKey = key; render(); }
         requestPreview();
       })
@@ -1163,7 +1166,9 @@
     });
   }
 
+  api.livePatience = 400;  // ms: a slower preview turns the live view off for that drag
   window.fesincEditor = { state: () => S, idle: () => queue, select: pick, setPlayhead,
+    setLivePatience: (ms) => { api.livePatience = ms; },
     // true when the live re-solve shows the dragged point's current position
     previewSettled: () => !drag || (!previewBusy && (drag.slow || drag.previewKey === dragKey(drag))),
     zoomTo: (t0, t1) => { view.t0 = t0; view.t1 = t1; clampView(); render(); } };
