@@ -401,3 +401,44 @@ def test_the_face_follows_the_playhead(browser: Any, tmp_path: Path) -> None:
         assert run.errors == []
     finally:
         run.close()
+
+
+def test_panels_drive_the_session(run: Running) -> None:
+    page = run.page
+    # edit an interval in place: too tight is refused, the list keeps the old sentence
+    hold = page.locator('#constraints li[data-constraint="hold"]')
+    hold.locator(".edit-btn").click()
+    hold.locator("input.lo").fill("3.5")
+    run.do(lambda: hold.locator("button.ok").click())
+    assert page.locator("#conflict-banner").is_visible()
+    assert "lasts 0.5 s or more" in page.locator('li[data-constraint="hold"]').inner_text()
+    # a loose one is taken
+    hold = page.locator('#constraints li[data-constraint="hold"]')
+    hold.locator(".edit-btn").click()
+    hold.locator("input.lo").fill("0.6")
+    run.do(lambda: hold.locator("button.ok").click())
+    assert "lasts 0.6 s or more" in page.locator('li[data-constraint="hold"]').inner_text()
+    assert not page.locator("#conflict-banner").is_visible()
+    # delete a constraint
+    run.do(lambda: page.locator('li[data-constraint="rise"] .del-btn').click())
+    assert page.locator('li[data-constraint="rise"]').count() == 0
+    # strategy and backend
+    run.do(lambda: page.select_option("#value", "middle"))
+    assert run.state()["strategy"]["value"] == "middle"
+    usable = [b["name"] for b in run.state()["backends"] if b["usable"]]
+    other = next(n for n in usable if n != run.state()["domains"]["backend"])
+    run.do(lambda: page.select_option("#backend", other))
+    assert run.state()["domains"]["backend"] == other
+    # a block at the playhead
+    page.evaluate("window.fesincEditor.setPlayhead(3)")
+    page.select_option("#block", "blink")
+    run.do(lambda: page.click("#insert-block"))
+    inst = run.state()["instances"]
+    assert len(inst) == 1 and inst[0]["block"] == "blink" and inst[0]["at"] == 3
+    assert page.locator(".block-span").count() == 1
+    # undo with the button, redo with the keyboard
+    run.do(lambda: page.click("#undo"))
+    assert run.state()["instances"] == []
+    page.locator("#score").click(position={"x": 5, "y": 5})
+    run.do(lambda: page.keyboard.press("Control+Shift+z"))
+    assert len(run.state()["instances"]) == 1
