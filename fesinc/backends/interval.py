@@ -625,13 +625,18 @@ class IntervalBackend:
 
     def _dive(self, system: LinearSystem, full: LinearSystem, fixed: dict[str, Fraction],
               prop: Propagation) -> dict[str, Fraction] | None:
-        """Fix the variables of non-difference rows one by one inside their propagated
-        domains (narrowest first), then complete with the difference part's exact
-        potential and check the whole assignment exactly. None: gave up."""
+        """Fix the variables of non-difference rows inside their propagated domains, then
+        complete with the difference part's exact potential and check it all exactly.
+
+        Narrowest domains first, in batches that double after each success and
+        halve after a dead end (a batch of one tries its variable's other values
+        before giving up), so a large model needs few propagations. None: gave up.
+        """
         names = system.variables
         in_linear = sorted({i for r in system.rows if r.shape is Shape.LINEAR
                             for i, _ in r.terms})
         steps = 0
+        batch = 1
 
         def width(i: int) -> Fraction:
             assert prop.bounds is not None
@@ -644,17 +649,29 @@ class IntervalBackend:
                 break
             if steps >= self.dive_steps:
                 return None
-            i = min(free, key=width)
             assert prop.bounds is not None
-            for value in _choices(*prop.bounds[i]):
-                fixed[names[i]] = value
+            chosen = sorted(free, key=width)[:batch]
+            options = [_choices(*prop.bounds[i]) for i in chosen]
+            trial_fixed = dict(fixed)
+            trial_fixed.update({names[i]: vals[0] for i, vals in zip(chosen, options,
+                                                                     strict=True)})
+            steps += 1
+            trial = self.propagate(system, trial_fixed)
+            if not trial.infeasible:
+                fixed, prop, batch = trial_fixed, trial, batch * 2
+                continue
+            if batch > 1:
+                batch = max(1, batch // 4)
+                continue
+            for value in options[0][1:]:  # a single variable: its other values
+                trial_fixed[names[chosen[0]]] = value
                 steps += 1
-                trial = self.propagate(system, fixed)
+                trial = self.propagate(system, trial_fixed)
                 if not trial.infeasible:
                     break
             if trial.infeasible:
                 return None
-            prop = trial
+            fixed, prop = trial_fixed, trial
         witness = dict(zip(names, prop.potential(), strict=True))
         witness.update(fixed)
         try:
