@@ -517,8 +517,9 @@ class _Run:
             else:
                 lo, hi = self.component_domains(i)
         x = choice.choose(lo, hi, prev, rng)
-        if self.W is not None and self.tol and abs(x - self.W[i]) <= self.tol:
-            x = self.W[i]  # the same value to a float backend, and exact
+        if (self.W is not None and self.tol and x in (lo, hi)
+                and abs(x - self.W[i]) <= self.tol):
+            x = self.W[i]  # a float end: the same value to the backend, and exact
         if self.W is None:
             return x  # no witness (an outer backend): carry on unproven, the final check decides
         if self.attain(i, x, radius, inside=radius is not None and self.exact_kind):
