@@ -169,7 +169,8 @@ def test_engine_equals_its_definition_on_random_models(data: st.DataObject) -> N
 def test_solve_checks_exactly_and_keeps_frozen_values(backend: str, data: st.DataObject) -> None:
     model = data.draw(small_models(consistent=True))
     assume(not evaluate(model.system, model.assignment()))
-    model = replace(data.draw(perturbed(model)), strategy=data.draw(st.sampled_from(ALL_STRATEGIES)))
+    strategy = data.draw(st.sampled_from(ALL_STRATEGIES))
+    model = replace(data.draw(perturbed(model)), strategy=strategy)
     try:
         out = solve(model, backend=backend)
     except DeadEndError as exc:  # allowed for outer domains only, and it must say so
