@@ -1,8 +1,9 @@
 """Property tests on random small models: lp, cpsat and finite against the exact oracle.
 
 - ``lp`` domains equal ``exact``'s within the stated tolerance (and status);
-- ``cpsat`` and ``finite`` lattice ends lie inside the exact interval, within one
-  grid step of it;
+- ``cpsat`` and ``finite`` lattice ends lie inside the exact interval; within one
+  grid step of it on bound/difference models (their vertices are grid points);
+  a ratio row can widen the gap beyond one step (see ``test_cpsat.py``);
 - every backend agrees on feasibility (``finite`` where its grid fits);
 - every conflict is infeasible and irreducible when re-checked by ``exact``.
 """
@@ -22,7 +23,7 @@ from fesinc.backends.lp import LpBackend
 from fesinc.errors import UnsupportedConstraintError
 from fesinc.model.animation import Model
 from fesinc.model.linear import LinearSystem, evaluate
-from fesinc.testing.strategies_hypothesis import small_models
+from fesinc.testing.strategies_hypothesis import DIFFERENCE_TYPES, small_models
 
 EXACT = ExactBackend()
 LP = LpBackend()
@@ -38,19 +39,22 @@ def _irreducible(system: LinearSystem, conflict: tuple[str, ...]) -> None:
         assert is_feasible(system.only(rest)), f"{conflict} is still infeasible without {o}"
 
 
-def _inside_within_a_step(lat: Domains, exact: Domains) -> None:
+def _inside(lat: Domains, exact: Domains, *, within_a_step: bool) -> None:
+    """Lattice ends inside the exact interval (and within one grid step of it if asked)."""
     assert lat.grid is not None
     for name, (elo, ehi) in exact.bounds.items():
         llo, lhi = lat[name]
-        step = lat.grid[name]
+        step = lat.grid[name] if within_a_step else None
         if elo is None:
             assert llo is None
         else:
-            assert llo is not None and elo <= llo <= elo + step, (name, llo, elo, step)
+            assert llo is not None and elo <= llo, (name, llo, elo)
+            assert step is None or llo <= elo + step, (name, llo, elo, step)
         if ehi is None:
             assert lhi is None
         else:
-            assert lhi is not None and ehi - step <= lhi <= ehi, (name, lhi, ehi, step)
+            assert lhi is not None and lhi <= ehi, (name, lhi, ehi)
+            assert step is None or ehi - step <= lhi, (name, lhi, ehi, step)
 
 
 @given(small_models())
@@ -72,14 +76,26 @@ def test_lp_equals_exact(model: Model) -> None:
 
 @settings(max_examples=25)
 @given(small_models())
-def test_cpsat_lies_within_one_grid_step_inside_exact(model: Model) -> None:
+def test_cpsat_lies_inside_exact(model: Model) -> None:
+    system = model.system
+    exact, lat = EXACT.domains(system), CPSAT.domains(system)
+    if lat.feasible:  # a grid solution is a solution
+        assert exact.feasible
+        _inside(lat, exact, within_a_step=False)
+    elif exact.feasible:  # too thin for the grid: the lattice conflict is real on the grid
+        assert lat.conflict
+    else:
+        _irreducible(system, lat.conflict)
+
+
+@settings(max_examples=20)
+@given(small_models(types=DIFFERENCE_TYPES))
+def test_cpsat_lies_within_one_grid_step_inside_exact_on_differences(model: Model) -> None:
     system = model.system
     exact, lat = EXACT.domains(system), CPSAT.domains(system)
     assert lat.status is exact.status
     if exact.feasible:
-        _inside_within_a_step(lat, exact)
-    else:
-        _irreducible(system, lat.conflict)
+        _inside(lat, exact, within_a_step=True)
 
 
 def _fixing(model: Model, data: st.DataObject) -> dict[str, Fraction]:
@@ -106,6 +122,22 @@ def _feasible(backend: Backend, system: LinearSystem,
 @settings(max_examples=30)
 @given(small_models(), st.data())
 def test_backends_agree_on_feasibility(model: Model, data: st.DataObject) -> None:
+    """lp decides like exact; a lattice backend's grid solution is a solution, so it
+    never calls an infeasible model feasible (a model too thin for its grid may be
+    infeasible on the lattice only)."""
+    system = model.system
+    fixed = _fixing(model, data)
+    truth = _feasible(EXACT, system, fixed)
+    assert _feasible(LP, system, fixed) == truth
+    for backend in (CPSAT, FINITE):
+        answer = _feasible(backend, system, fixed)
+        assert not answer or truth, backend.name
+
+
+@settings(max_examples=30)
+@given(small_models(types=DIFFERENCE_TYPES), st.data())
+def test_every_backend_agrees_on_difference_models(model: Model, data: st.DataObject) -> None:
+    """Bound/difference rows with constants on the grid: vertices are grid points."""
     system = model.system
     fixed = _fixing(model, data)
     truth = _feasible(EXACT, system, fixed)
@@ -116,7 +148,21 @@ def test_backends_agree_on_feasibility(model: Model, data: st.DataObject) -> Non
 
 @settings(max_examples=15)
 @given(small_models(max_cps=3, max_constraints=3))
-def test_finite_lies_within_one_grid_step_inside_exact(model: Model) -> None:
+def test_finite_lies_inside_exact(model: Model) -> None:
+    system = model.system
+    try:
+        lat = FINITE.domains(system)
+    except UnsupportedConstraintError:
+        return
+    exact = EXACT.domains(system)
+    if lat.feasible:
+        assert exact.feasible
+        _inside(lat, exact, within_a_step=False)
+
+
+@settings(max_examples=15)
+@given(small_models(max_cps=3, max_constraints=3, types=DIFFERENCE_TYPES))
+def test_finite_equals_exact_on_difference_models(model: Model) -> None:
     system = model.system
     try:
         lat = FINITE.domains(system)
@@ -125,4 +171,4 @@ def test_finite_lies_within_one_grid_step_inside_exact(model: Model) -> None:
     exact = EXACT.domains(system)
     assert lat.status is exact.status
     if exact.feasible:
-        _inside_within_a_step(lat, exact)
+        assert lat.bounds == exact.bounds  # the auto grid holds every vertex

@@ -108,7 +108,7 @@ def test_conflict_is_irreducible() -> None:
 
 
 def test_large_models_are_refused_by_capability() -> None:
-    system = generate_scene(600).system
+    system = generate_scene(1100).system
     assert len(system.variables) > MAX_VARIABLES
     with pytest.raises(UnsupportedConstraintError, match="lp"):
         backends.ensure_accepts(CP, system)
@@ -118,3 +118,21 @@ def test_generated_scene_matches_exact_on_its_grid() -> None:
     system = generate_scene(40).system
     lat = CP.domains(system)
     assert lat.bounds == ExactBackend().domains(system).bounds  # constants on the 1 ms grid
+
+
+def test_a_ratio_row_can_widen_the_gap_beyond_one_step() -> None:
+    """Found by hypothesis: v0 <= -0.6875 is -0.688 on the 1 ms / 0.001 grid, and a speed
+    bound of -1/3 turns that half value step into 1.5 time steps on t3."""
+    m = Model(duration=F(4), min_gap=F("0.1"),
+              parameters=(Parameter(name="p", lo=F(-1), hi=F(1), neutral=F(0)),),
+              control_points=(ControlPoint(id="c0", parameter="p", t=F("2.5"), v=F(-1)),
+                              ControlPoint(id="c1", parameter="p", t=F(0), v=F(-1)),
+                              ControlPoint(id="c3", parameter="p", t=F(1), v=F("-0.5"))),
+              constraints=(Speed(id="k2", interval=_iv(None, "1/8"), from_cp="c1", to_cp="c0"),
+                           Speed(id="k3", interval=_iv("-1/3", None), from_cp="c3",
+                                 to_cp="c0")),
+              frozen=("c0.t", "c1", "c3.v"))
+    exact, lat = ExactBackend().domains(m.system), CP.domains(m.system)
+    assert exact["c3.t"][1] == F(31, 16) and exact["c0.v"][1] == F(-11, 16)
+    assert lat["c0.v"][1] == F(-688, 1000)  # the grid point just inside
+    assert lat["c3.t"][1] == F(1936, 1000)  # inside, 1.5 ticks short of 1.9375

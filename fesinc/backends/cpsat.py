@@ -18,19 +18,21 @@ Domain kind
 How a lattice domain relates to the exact one
     The lattice domain of ``x`` is ``[min x, max x]`` over the *grid* solutions,
     and every grid solution is a solution, so each lattice end lies inside the
-    exact interval (never outside). It lies within one grid step of the exact end
-    whenever a grid solution sits next to the exact extreme point: always on
-    bound/difference rows with constants on the grid, and typically with ratio
-    and general rows (DESIGN.md measured up to about two steps on generated
-    scenes). A solution set too thin to hold any grid point is *infeasible on the
-    lattice*: the backend then reports a lattice conflict.
+    exact interval (never outside). On bound/difference rows with constants on
+    the grid every vertex is a grid point, so each end lies within one grid step
+    of the exact end (it equals it). Ratio and general rows can widen the gap by
+    their factors: ``v <= -0.6875`` is ``-0.688`` on a 0.001 grid, and a speed
+    bound of -1/3 turns that half step into 1.5 ticks of another variable
+    (``tests/test_cpsat.py``). A solution set too thin to hold any grid point is
+    *infeasible on the lattice*: the backend then reports a lattice conflict.
 Conflicts
     One assumption literal per origin enforces that origin's rows; CP-SAT's
     ``sufficient_assumptions_for_infeasibility`` gives a core, which a deletion
     filter reduces to an irreducible set (over the lattice).
 Limits
-    ``max_variables`` = 800 (400 control points: all domains take about 7 s there
-    on 2 cores, against minutes for two solves per variable). Each CP-SAT solve stops after
+    ``max_variables`` = 2000 (1000 control points: all domains take about 8 s
+    there on 2 busy cores, 3 s at 400 CPs, against minutes for two solves per
+    variable). Each CP-SAT solve stops after
     ``max_time`` seconds (default 30) with :class:`BackendFailedError`.
 """
 
@@ -42,7 +44,7 @@ from collections.abc import Mapping, Sequence
 from fractions import Fraction
 from typing import Any, ClassVar
 
-from fesinc.backends._grid import BIG, grid_steps, int_box, scale_row
+from fesinc.backends._grid import BIG, IntRow, grid_steps, int_box, scale_row
 from fesinc.backends.base import (
     NO_FIXED,
     Availability,
@@ -61,7 +63,7 @@ from fesinc.model.numbers import to_fraction
 
 DEFAULT_TICK = Fraction(1, 1000)
 DEFAULT_VALUE_STEP = Fraction(1, 1000)
-MAX_VARIABLES = 800
+MAX_VARIABLES = 2000
 
 
 def _ceil_div(x: Fraction, step: Fraction) -> int:
@@ -245,72 +247,94 @@ class _Lattice:
         return lo, hi
 
     def projections(self) -> tuple[list[int | None], list[int | None]] | None:
-        """Grid-unit min and max of every variable over the grid solutions (None: infeasible)."""
+        """Grid-unit min and max of every variable over the grid solutions (None: infeasible).
+
+        Independent components (fixed variables cut links) are solved as separate,
+        small CP-SAT models: each solve costs roughly in proportion to the model.
+        """
         box = self._outer_box()
         if box is None or any(a > b for a, b in zip(*box, strict=True)):
             return None
         olo, ohi = box
         self._lp_hint()
-        m, xs = self._model(box)
-        solver = self._solver()
-        if self._run(m, solver) == "infeasible":
-            return None
-        n = self.n
-        best_lo = [int(solver.value(x)) for x in xs]
-        best_hi = list(best_lo)
-        last = list(best_lo)  # the hint of the next solve
-        open_lo = {i for i in range(n) if best_lo[i] > olo[i]}
-        open_hi = {i for i in range(n) if best_hi[i] < ohi[i]}
-        comp = self._components()
-
-        def absorb(vals: list[int]) -> None:
-            for i, v in enumerate(vals):
-                if v < best_lo[i]:
-                    best_lo[i] = v
-                if v > best_hi[i]:
-                    best_hi[i] = v
-            open_lo.difference_update([i for i in open_lo if best_lo[i] <= olo[i]])
-            open_hi.difference_update([i for i in open_hi if best_hi[i] >= ohi[i]])
-
-        from ortools.sat.python import cp_model
-
-        def optimise(terms: list[tuple[int, int]]) -> list[int]:
-            m.minimize(cp_model.LinearExpr.weighted_sum([xs[i] for i, _ in terms],
-                                                        [c for _, c in terms]))
-            m.clear_hints()
-            for x, v in zip(xs, last, strict=True):
-                m.add_hint(x, v)
-            if self._run(m, solver) != "optimal":
-                raise BackendFailedError("backend 'cpsat': an optimisation did not finish "
-                                         f"within max_time={self.backend.max_time} s")
-            last[:] = [int(solver.value(x)) for x in xs]
-            return list(last)
-
-        for opened, sign in ((open_lo, 1), (open_hi, -1)):  # witnesses with summed objectives
-            if opened:
-                absorb(optimise([(i, sign) for i in sorted(opened)]))
+        live = [olo[i] != ohi[i] for i in range(self.n)]
+        comp = self._components(live)
+        rows_of: dict[int, list[IntRow]] = {}
+        for row in self.rows:
+            if len(row.cols) < 2:
+                continue
+            linked = [i for i in row.cols if live[i]]
+            if not linked:  # every variable fixed by the box: check the row here
+                total = sum(a * olo[i] for i, a in zip(row.cols, row.coefs, strict=True))
+                if (row.lo is not None and total < row.lo) or (row.hi is not None
+                                                               and total > row.hi):
+                    return None
+                continue
+            rows_of.setdefault(comp[linked[0]], []).append(row)
         lo_res: list[int | None] = list(olo)
         hi_res: list[int | None] = list(ohi)
-        while open_lo or open_hi:  # one bound per component per solve (separable objective)
-            taken: set[int] = set()
-            terms: list[tuple[int, int]] = []
-            picks: list[tuple[int, int]] = []
-            for opened, sign in ((open_lo, 1), (open_hi, -1)):
-                for i in sorted(opened):
-                    if comp[i] not in taken:
-                        taken.add(comp[i])
-                        terms.append((i, sign))
-                        picks.append((i, sign))
-            vals = optimise(terms)
-            for i, sign in picks:
-                (lo_res if sign > 0 else hi_res)[i] = vals[i]
-                (open_lo if sign > 0 else open_hi).discard(i)
-            absorb(vals)
+        for rows in rows_of.values():
+            cols = sorted({i for r in rows for i in r.cols})
+            if not self._component(cols, rows, olo, ohi, lo_res, hi_res):
+                return None
         # the stand-in for an infinite end
         return ([None if v is None or v <= -BIG else v for v in lo_res],
                 [None if v is None or v >= BIG else v for v in hi_res])
 
-    def _components(self) -> list[int]:
+    def _component(self, cols: list[int], rows: list[IntRow], olo: list[int], ohi: list[int],
+                   lo_res: list[int | None], hi_res: list[int | None]) -> bool:
+        """Lattice bounds of one component's variables (False: no grid solution)."""
+        from ortools.sat.python import cp_model
+
+        m = cp_model.CpModel()
+        xs = {i: m.new_int_var(olo[i], ohi[i], f"x{i}") for i in cols}
+        for row in rows:
+            expr = cp_model.LinearExpr.weighted_sum([xs[i] for i in row.cols], list(row.coefs))
+            m.add_linear_constraint(expr, -(2**62) if row.lo is None else row.lo,
+                                    2**62 if row.hi is None else row.hi)
+        solver = self._solver()
+        # the boxes are the exact projections already: presolve costs more than it saves
+        solver.parameters.cp_model_presolve = False
+        free = [i for i in cols if olo[i] != ohi[i]]
+        best_lo = {i: ohi[i] for i in free}
+        best_hi = {i: olo[i] for i in free}
+        last = {i: (self.hint[i] if self.hint is not None else olo[i]) for i in cols}
+
+        def optimise(terms: list[tuple[int, int]]) -> bool:
+            m.minimize(cp_model.LinearExpr.weighted_sum([xs[i] for i, _ in terms],
+                                                        [c for _, c in terms]))
+            m.clear_hints()  # type: ignore[no-untyped-call]
+            for i, v in last.items():
+                m.add_hint(xs[i], v)
+            status = self._run(m, solver)
+            if status == "infeasible":
+                return False
+            if status != "optimal":
+                raise BackendFailedError("backend 'cpsat': an optimisation did not finish "
+                                         f"within max_time={self.backend.max_time} s")
+            for i in cols:
+                last[i] = int(solver.value(xs[i]))
+            for i in free:
+                best_lo[i] = min(best_lo[i], last[i])
+                best_hi[i] = max(best_hi[i], last[i])
+            return True
+
+        # witnesses with summed objectives settle every bound they attain
+        if not optimise([(i, 1) for i in free]):
+            return False
+        open_hi = [i for i in free if best_hi[i] < ohi[i]]
+        if open_hi:
+            optimise([(i, -1) for i in open_hi])
+        for i in free:
+            for sign in (1, -1):
+                got = best_lo[i] if sign > 0 else best_hi[i]
+                if got != (olo[i] if sign > 0 else ohi[i]):
+                    optimise([(i, sign)])
+                    got = last[i]
+                (lo_res if sign > 0 else hi_res)[i] = got
+        return True
+
+    def _components(self, live: list[bool]) -> list[int]:
         """A component label per variable (multi-term rows link, fixed variables cut)."""
         parent = list(range(self.n))
 
@@ -321,8 +345,8 @@ class _Lattice:
             return i
 
         for row in self.rows:
-            live = [i for i in row.cols if self.lo[i] != self.hi[i]]
-            for a, b in itertools.pairwise(live):
+            linked = [i for i in row.cols if live[i]]
+            for a, b in itertools.pairwise(linked):
                 ra, rb = find(a), find(b)
                 if ra != rb:
                     parent[ra] = rb
