@@ -104,8 +104,9 @@
     document.title = `${S.dirty ? "● " : ""}${S.file} — fesinc editor`;
     toolbar(); panels(); render();
     if (S.recovery) offerRecovery();
-    if (S.notice) status(S.notice, "error");
+    if (S.notice && S.notice !== noticeShown) { noticeShown = S.notice; status(S.notice, "error"); }
   }
+  let noticeShown = null;
 
   const bounds = (v) => (S.domains.bounds[v] || [null, null, null, null]);
   const param = (name) => S.parameters[paramIndex.get(name)];
@@ -787,9 +788,7 @@
         <button id="insp-delete" class="danger">Delete</button>
       </div>`;
     void tlo; void thi; void vlo; void vhi;
-    const onEnter = (e) => { if (e.key === "Enter") typedMove(c.id); };
-    $("insp-t").addEventListener("keydown", onEnter);
-    $("insp-v").addEventListener("keydown", onEnter);
+    // "change" fires on Enter and when the field loses focus
     $("insp-t").addEventListener("change", () => typedMove(c.id));
     $("insp-v").addEventListener("change", () => typedMove(c.id));
     $("insp-freeze").onclick = () => toggleFreeze(c.id, "");
