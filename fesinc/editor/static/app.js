@@ -1154,6 +1154,7 @@
       if (mod && e.key.toLowerCase() === "y") { e.preventDefault(); redo(); return; }
       if (e.key === " ") { e.preventDefault(); togglePlay(); return; }
       if ((e.key === "Delete" || e.key === "Backspace") && selected) { e.preventDefault(); deleteCp(selected); return; }
+      if (e.key.toLowerCase() === "f" && selected && !mod) { e.preventDefault(); toggleFreeze(selected, ""); return; }
       const step = e.shiftKey ? 10 : 1;
       if (e.key === "ArrowLeft" && selected) { e.preventDefault(); nudge(-step, 0); }
       if (e.key === "ArrowRight" && selected) { e.preventDefault(); nudge(step, 0); }
