@@ -271,6 +271,30 @@ def _components(system: LinearSystem) -> list[LinearSystem]:
             for idx, rs in zip(groups, rows, strict=True)]
 
 
+def _equal_classes(system: LinearSystem) -> dict[int, tuple[int, ...]]:
+    """Variables tied by equality differences (``x_i - x_j = k``), each mapped to its class.
+
+    Their domains are shifts of one another, so an optimum of one member (where
+    every member sits at its own optimum) closes the whole class.
+    """
+    parent = list(range(len(system.variables)))
+
+    def root(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for row in system.rows:
+        if row.lo is not None and row.lo == row.hi and len(row.terms) == 2 \
+                and row.terms[0][1] == -row.terms[1][1]:
+            parent[root(row.terms[1][0])] = root(row.terms[0][0])
+    groups: dict[int, list[int]] = {}
+    for i in range(len(parent)):
+        groups.setdefault(root(i), []).append(i)
+    return {i: tuple(g) for g in groups.values() if len(g) > 1 for i in g}
+
+
 def _solve(system: LinearSystem) -> Simplex:
     """A simplex with a feasible assignment, or raises :class:`_Conflict`."""
     s = Simplex(system)
@@ -369,6 +393,7 @@ class ExactBackend:
         closed_hi = [inner_hi[i] == s.hi[i] for i in range(n)]
         unbounded: set[tuple[int, int]] = set()
         optimisations = 0
+        same = _equal_classes(system)  # x_j = x_i + k: one optimisation serves the class
 
         def absorb() -> None:  # the current vertex is a witness: widen inner bounds, close
             beta = s.beta
@@ -386,10 +411,12 @@ class ExactBackend:
                 if closed[i]:
                     continue
                 optimisations += 1
-                if s.optimise(i, sign) is None:
-                    unbounded.add((i, sign))
-                absorb()  # the optimum is attained by the current vertex
-                closed[i] = True
+                infinite = s.optimise(i, sign) is None
+                absorb()  # the optimum is attained by the current vertex, the class's too
+                for j in same.get(i, (i,)):
+                    closed[j] = True
+                    if infinite:
+                        unbounded.add((j, sign))
         self.last_optimisations += optimisations
         return {name: (None if (i, -1) in unbounded else inner_lo[i],
                        None if (i, 1) in unbounded else inner_hi[i])
