@@ -442,3 +442,12 @@ def test_panels_drive_the_session(run: Running) -> None:
     page.locator("#score").click(position={"x": 5, "y": 5})
     run.do(lambda: page.keyboard.press("Control+Shift+z"))
     assert len(run.state()["instances"]) == 1
+
+
+def test_two_tabs_stay_in_step(run: Running) -> None:
+    other = run.context.new_page()
+    other.goto(run.server.url)
+    other.wait_for_selector("#cp-ly2")
+    run.do(lambda: run.page.locator("#cp-ly2").click(modifiers=["Alt"]))
+    other.wait_for_selector("rect#cp-ly2")  # the other tab redraws from the server by itself
+    other.close()

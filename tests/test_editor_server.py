@@ -109,6 +109,16 @@ def test_own_origin_is_accepted(client: TestClient) -> None:
         assert r.status_code == 200
 
 
+def test_polling_is_cheap_until_the_state_changes(client: TestClient) -> None:
+    v = state(client)["version"]
+    r = client.get(f"/api/state?since={v}", headers={"X-Fesinc-Token": TOKEN})
+    assert r.json() == {"version": v, "unchanged": True}
+    call(client, "move", cp="ly1", v="0.5")
+    r = client.get(f"/api/state?since={v}", headers={"X-Fesinc-Token": TOKEN})
+    assert r.json()["version"] == v + 1 and "cps" in r.json()
+    assert client.get(f"/api/state?since={v}").status_code == 403
+
+
 def test_static_files_are_served(client: TestClient) -> None:
     for name in ("app.js", "style.css", "index.html"):
         assert client.get(f"/static/{name}").status_code == 200

@@ -538,7 +538,9 @@ def create_app(editor: Editor, *, token: str, port: int) -> Starlette:
     """The Starlette application for ``editor``, answering only on ``127.0.0.1:port``.
 
     ``GET /?token=T`` serves the page; ``GET /api/state`` and ``POST /api/OP`` (OP
-    one of :meth:`Editor.handlers`) answer JSON with the new ``state``.
+    one of :meth:`Editor.handlers`) answer JSON with the new ``state``;
+    ``GET /api/state?since=V`` answers ``{"unchanged": true}`` while the state is still
+    version ``V`` (the page polls it, so that two tabs on one editor stay in step).
     """
 
     def authorised(request: Request) -> bool:
@@ -559,8 +561,12 @@ def create_app(editor: Editor, *, token: str, port: int) -> Starlette:
         return FileResponse(STATIC / "index.html", headers=SECURITY_HEADERS)
 
     async def state(request: Request) -> Response:
+        since = request.query_params.get("since")
+
         def read() -> dict[str, Any]:
             with editor.lock:
+                if since is not None and since == str(editor.version):
+                    return {"version": editor.version, "unchanged": True}  # a cheap poll
                 return editor.state()
         return JSONResponse(await run_in_threadpool(read), headers=SECURITY_HEADERS)
 

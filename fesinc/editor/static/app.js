@@ -1166,6 +1166,18 @@
     });
   }
 
+  // Another tab on the same editor may have changed the state: poll cheaply when idle.
+  async function poll() {
+    if (!S || pending || drag || document.hidden) return;
+    try {
+      const res = await fetch(`/api/state?since=${S.version}`, { headers: { "X-Fesinc-Token": TOKEN } });
+      if (!res.ok) return;
+      const data = await res.json();
+      if (!data.unchanged && !pending && !drag && data.version !== undefined) applyState(data);
+    } catch (e) { /* the next call reports a lost connection */ }
+  }
+  setInterval(poll, 2000);
+
   api.livePatience = 400;  // ms: a slower preview turns the live view off for that drag
   window.fesincEditor = { state: () => S, idle: () => queue, select: pick, setPlayhead,
     setLivePatience: (ms) => { api.livePatience = ms; },
