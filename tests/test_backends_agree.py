@@ -146,13 +146,19 @@ def test_every_backend_agrees_on_difference_models(model: Model, data: st.DataOb
         assert answer is None or answer == truth, backend.name
 
 
+def _finite_domains(system: LinearSystem) -> Domains | None:
+    try:
+        return FINITE.domains(system)
+    except UnsupportedConstraintError:  # a grid too large to enumerate
+        return None
+
+
 @settings(max_examples=15)
 @given(small_models(max_cps=3, max_constraints=3))
 def test_finite_lies_inside_exact(model: Model) -> None:
     system = model.system
-    try:
-        lat = FINITE.domains(system)
-    except UnsupportedConstraintError:
+    lat = _finite_domains(system)
+    if lat is None:
         return
     exact = EXACT.domains(system)
     if lat.feasible:
@@ -164,9 +170,8 @@ def test_finite_lies_inside_exact(model: Model) -> None:
 @given(small_models(max_cps=3, max_constraints=3, types=DIFFERENCE_TYPES))
 def test_finite_equals_exact_on_difference_models(model: Model) -> None:
     system = model.system
-    try:
-        lat = FINITE.domains(system)
-    except UnsupportedConstraintError:
+    lat = _finite_domains(system)
+    if lat is None:
         return
     exact = EXACT.domains(system)
     assert lat.status is exact.status

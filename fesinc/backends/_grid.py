@@ -11,6 +11,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 
+from fesinc.backends.base import certify
 from fesinc.model.linear import LinearSystem
 
 BIG = 10**9  # grid units standing for an infinite end (10^6 s at 1 ms ticks)
@@ -81,3 +82,24 @@ def int_box(rows: Sequence[IntRow], n: int) -> tuple[list[int], list[int]]:
         if rhi is not None:
             hi[i] = min(hi[i], rhi // a)
     return lo, hi
+
+
+def grid_witness(system: LinearSystem, full: LinearSystem, x: Sequence[int],
+                 steps: Sequence[Fraction], *, backend: str) -> dict[str, Fraction]:
+    """The grid point ``x`` (integers) as an exact assignment, checked with zero tolerance."""
+    point = {name: v * s for name, v, s in zip(system.variables, x, steps, strict=True)}
+    return certify(full, point, backend=backend, tolerance=Fraction(0))
+
+
+def linked_components(rows: Sequence[IntRow], live: Sequence[bool]) -> list[int]:
+    """A component label per variable: rows of 2+ terms link their live variables."""
+    import numpy as np
+
+    from fesinc.backends._highs import components
+
+    cols = [[i for i in r.cols if live[i]] for r in rows if len(r.cols) >= 2]
+    ptr = np.zeros(len(cols) + 1, dtype=np.int64)
+    np.cumsum([len(c) for c in cols], out=ptr[1:])
+    idx = np.fromiter((i for c in cols for i in c), dtype=np.int64, count=int(ptr[-1]))
+    labels: list[int] = components(len(live), ptr, idx).tolist()
+    return labels

@@ -38,13 +38,20 @@ Limits
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Mapping, Sequence
 from fractions import Fraction
 from typing import Any, ClassVar
 
-from fesinc.backends._grid import BIG, IntRow, grid_steps, int_box, scale_row
+from fesinc.backends._grid import (
+    BIG,
+    IntRow,
+    grid_steps,
+    grid_witness,
+    int_box,
+    linked_components,
+    scale_row,
+)
 from fesinc.backends.base import (
     NO_FIXED,
     Availability,
@@ -53,7 +60,6 @@ from fesinc.backends.base import (
     Domains,
     Result,
     Status,
-    certify,
     requires,
 )
 from fesinc.backends.registry import register
@@ -221,9 +227,7 @@ class _Lattice:
         return [int(solver.value(x)) for x in xs]
 
     def witness(self, x: Sequence[int]) -> dict[str, Fraction]:
-        point = {name: v * s for name, v, s in zip(self.system.variables, x, self.steps,
-                                                   strict=True)}
-        return certify(self.full, point, backend="cpsat", tolerance=Fraction(0))
+        return grid_witness(self.system, self.full, x, self.steps, backend="cpsat")
 
     # --- projections -----------------------------------------------------------------------
 
@@ -258,7 +262,7 @@ class _Lattice:
         olo, ohi = box
         self._lp_hint()
         live = [olo[i] != ohi[i] for i in range(self.n)]
-        comp = self._components(live)
+        comp = linked_components(self.rows, live)
         rows_of: dict[int, list[IntRow]] = {}
         for row in self.rows:
             if len(row.cols) < 2:
@@ -333,24 +337,6 @@ class _Lattice:
                     got = last[i]
                 (lo_res if sign > 0 else hi_res)[i] = got
         return True
-
-    def _components(self, live: list[bool]) -> list[int]:
-        """A component label per variable (multi-term rows link, fixed variables cut)."""
-        parent = list(range(self.n))
-
-        def find(i: int) -> int:
-            while parent[i] != i:
-                parent[i] = parent[parent[i]]
-                i = parent[i]
-            return i
-
-        for row in self.rows:
-            linked = [i for i in row.cols if live[i]]
-            for a, b in itertools.pairwise(linked):
-                ra, rb = find(a), find(b)
-                if ra != rb:
-                    parent[ra] = rb
-        return [find(i) for i in range(self.n)]
 
     # --- conflicts ---------------------------------------------------------------------------
 

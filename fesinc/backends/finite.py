@@ -26,7 +26,15 @@ from collections.abc import Callable, Mapping, Sequence
 from fractions import Fraction
 from typing import Any, ClassVar
 
-from fesinc.backends._grid import BIG, IntRow, frac_gcd, grid_steps, int_box, scale_row
+from fesinc.backends._grid import (
+    BIG,
+    IntRow,
+    frac_gcd,
+    grid_steps,
+    grid_witness,
+    int_box,
+    scale_row,
+)
 from fesinc.backends.base import (
     NO_FIXED,
     Availability,
@@ -35,7 +43,6 @@ from fesinc.backends.base import (
     Domains,
     Result,
     Status,
-    certify,
     requires,
 )
 from fesinc.backends.registry import accepting, register
@@ -183,9 +190,7 @@ class _Grid:
         return best_lo, best_hi
 
     def witness(self, x: Sequence[int]) -> dict[str, Fraction]:
-        point = {name: v * s for name, v, s in zip(self.system.variables, x, self.steps,
-                                                   strict=True)}
-        return certify(self.full, point, backend="finite", tolerance=Fraction(0))
+        return grid_witness(self.system, self.full, x, self.steps, backend="finite")
 
 
 def _checker(row: IntRow) -> Callable[..., bool]:
