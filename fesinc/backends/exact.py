@@ -231,13 +231,9 @@ class Simplex:
                 self._pivot(leave, j)
 
 
-def _components(system: LinearSystem) -> list[LinearSystem]:
-    """``system`` split into independent subsystems (variables renumbered per part).
-
-    Rows without terms go with the first part (they constrain nothing but can
-    still be violated); a variable in no row is a part of its own.
-    """
-    parent = list(range(len(system.variables)))
+def _groups(n: int, links: Iterable[tuple[int, int]]) -> list[list[int]]:
+    """The classes of ``0..n-1`` under ``links`` (union-find), members ascending."""
+    parent = list(range(n))
 
     def root(i: int) -> int:
         while parent[i] != i:
@@ -245,15 +241,22 @@ def _components(system: LinearSystem) -> list[LinearSystem]:
             i = parent[i]
         return i
 
-    for row in system.rows:
-        if len(row.terms) > 1:
-            first = root(row.terms[0][0])
-            for j, _ in row.terms[1:]:
-                parent[root(j)] = first
+    for i, j in links:
+        parent[root(j)] = root(i)
     members: dict[int, list[int]] = {}
-    for i in range(len(system.variables)):
+    for i in range(n):
         members.setdefault(root(i), []).append(i)
-    groups = list(members.values())
+    return list(members.values())
+
+
+def _components(system: LinearSystem) -> list[LinearSystem]:
+    """``system`` split into independent subsystems (variables renumbered per part).
+
+    Rows without terms go with the first part (they constrain nothing but can
+    still be violated); a variable in no row is a part of its own.
+    """
+    groups = _groups(len(system.variables),
+                     ((row.terms[0][0], j) for row in system.rows for j, _ in row.terms[1:]))
     if len(groups) <= 1:
         return [system]
     where = {}
@@ -277,22 +280,11 @@ def _equal_classes(system: LinearSystem) -> dict[int, tuple[int, ...]]:
     Their domains are shifts of one another, so an optimum of one member (where
     every member sits at its own optimum) closes the whole class.
     """
-    parent = list(range(len(system.variables)))
-
-    def root(i: int) -> int:
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
-    for row in system.rows:
-        if row.lo is not None and row.lo == row.hi and len(row.terms) == 2 \
-                and row.terms[0][1] == -row.terms[1][1]:
-            parent[root(row.terms[1][0])] = root(row.terms[0][0])
-    groups: dict[int, list[int]] = {}
-    for i in range(len(parent)):
-        groups.setdefault(root(i), []).append(i)
-    return {i: tuple(g) for g in groups.values() if len(g) > 1 for i in g}
+    links = ((row.terms[0][0], row.terms[1][0]) for row in system.rows
+             if row.lo is not None and row.lo == row.hi and len(row.terms) == 2
+             and row.terms[0][1] == -row.terms[1][1])
+    return {i: tuple(g) for g in _groups(len(system.variables), links) if len(g) > 1
+            for i in g}
 
 
 def _solve(system: LinearSystem) -> Simplex:
