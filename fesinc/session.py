@@ -363,19 +363,17 @@ class Session:
 
     def undo(self) -> bool:
         """Revert the last operation; False when there is none."""
-        if not self._undo:
-            return False
-        label, state = self._undo.pop()
-        self._redo.append((label, self._state))
-        self._state = state
-        return True
+        return self._step(self._undo, self._redo)
 
     def redo(self) -> bool:
         """Replay the last undone operation; False when there is none."""
-        if not self._redo:
+        return self._step(self._redo, self._undo)
+
+    def _step(self, source: list[tuple[str, _State]], target: list[tuple[str, _State]]) -> bool:
+        if not source:
             return False
-        label, state = self._redo.pop()
-        self._undo.append((label, self._state))
+        label, state = source.pop()
+        target.append((label, self._state))
         self._state = state
         return True
 

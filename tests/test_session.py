@@ -13,24 +13,16 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import fesinc
-from fesinc.backends import get, registrations
+from fesinc.backends import get
 from fesinc.errors import FesincError, InconsistentError, ModelError
 from fesinc.io.jsonformat import constraint_from_json
 from fesinc.model import Strategy, evaluate
 from fesinc.session import InstanceWarning, Session
 from fesinc.testing.strategies_hypothesis import small_models
 from tests.conftest import EXAMPLES
+from tests.test_strategies import BACKENDS, EXACT
 
 F = Fraction
-
-
-def _available(names: tuple[str, ...]) -> list[str]:
-    ok = {r.name for r in registrations() if r.availability().ok}
-    return [n for n in names if n in ok]
-
-
-EXACT = _available(("exact", "lp"))
-BACKENDS = [*EXACT, *_available(("interval",))]
 
 
 def snapshot(s: Session) -> tuple[Any, ...]:
