@@ -154,3 +154,11 @@ def test_conflict_through_a_fixing() -> None:
     res = LP.feasible(m.system, {"a.t": F(19, 2)})
     assert res.status is Status.INFEASIBLE
     assert set(res.conflict) == {"d", "time:b", "fixed:a.t"}
+
+
+def test_every_shortcut_gives_the_same_domains() -> None:
+    """Witness rounds and local relaxations only save LPs: the answer does not change."""
+    system = generate_scene(100).system
+    want = LpBackend(witness_rounds=0, local_hops=0).domains(system).bounds
+    for options in ({"local_hops": 1}, {"local_hops": 3}, {"witness_rounds": 1}):
+        assert LpBackend(**options).domains(system).bounds == want

@@ -20,7 +20,10 @@ How the domains are computed (not two LPs per variable, DESIGN.md section 3):
 3. all components go into one block-diagonal HiGHS model, built in one call
    from numpy arrays; witness LPs with summed objectives settle every bound that
    some feasible point attains at its outer bound;
-4. each remaining bound gets its own objective, but one per component is solved
+4. a bound that a witness attains and that the rows of the variable's
+   neighbourhood (two hops in the constraint graph) already imply is exact:
+   these local relaxations are copies in one more block-diagonal LP, one run;
+5. each remaining bound gets its own objective, but one per component is solved
    in the same LP (the objective is separable across components), warm-started
    with the primal simplex (about 1.5 pivots after an objective change); every
    solution also settles the bounds it attains. The model shrinks to the
@@ -67,6 +70,8 @@ class LpBackend:
     ----------
     witness_rounds:
         Summed-objective witness LPs per direction before the per-bound rounds.
+    local_hops:
+        Neighbourhood radius of the local relaxations (0: none).
     propagation_rounds:
         Bound-propagation sweeps for the outer bounds (a guard, not a stopping rule).
     """
@@ -75,8 +80,10 @@ class LpBackend:
     capabilities: ClassVar[Capabilities] = Capabilities(
         domain_kind=DomainKind.EXACT, explains=True, irreducible=True, tolerance=TOLERANCE)
 
-    def __init__(self, *, witness_rounds: int = 2, propagation_rounds: int = 40) -> None:
+    def __init__(self, *, witness_rounds: int = 2, local_hops: int = 2,
+                 propagation_rounds: int = 40) -> None:
         self.witness_rounds = witness_rounds
+        self.local_hops = local_hops
         self.propagation_rounds = propagation_rounds
 
     @staticmethod
@@ -100,7 +107,7 @@ class LpBackend:
         kind = self.capabilities.kind_for(system)
         low = _highs.lower(system, fixed)
         lo_hi = None if low.crossed else projections(low, self.propagation_rounds,
-                                                     self.witness_rounds)
+                                                     self.witness_rounds, self.local_hops)
         if lo_hi is None:
             return Domains(Status.INFEASIBLE, self.name, kind, tolerance=TOLERANCE,
                            conflict=conflict(system, fixed))
@@ -125,7 +132,7 @@ def _snap(x: float) -> Fraction:
 # --- exact projections ---------------------------------------------------------------------------
 
 def projections(low: Lowered, propagation_rounds: int = 40, witness_rounds: int = 2,
-                ) -> tuple[Floats, Floats] | None:
+                local_hops: int = 2) -> tuple[Floats, Floats] | None:
     """Float lower and upper projections of every column, or ``None`` when infeasible."""
     olo, ohi = _highs.propagate(low, propagation_rounds)
     if np.any(olo > ohi + _highs.FEASIBILITY_TOLERANCE):
@@ -153,7 +160,8 @@ def projections(low: Lowered, propagation_rounds: int = 40, witness_rounds: int 
     big = np.flatnonzero(free & (size[labels] >= 2))
     if len(big):  # single free columns: their propagated bounds are exact already
         model = _Model(ptr, idx, coef, rlo, rhi, olo, ohi)
-        if not _solve_blocks(model, big, labels[big], lo_res, hi_res, witness_rounds):
+        if not _solve_blocks(model, big, labels[big], lo_res, hi_res, witness_rounds,
+                             local_hops):
             return None
     lo_res[aliased] = lo_res[rep[aliased]] + off[aliased]
     hi_res[aliased] = hi_res[rep[aliased]] + off[aliased]
@@ -270,9 +278,72 @@ class _Model:
                           self.rhi[rows])
         return h
 
+    def relaxed_bounds(self, seeds: Ints, sign: float, hops: int) -> Floats:
+        """Min (``sign=1``) or max of each seed column over its ``hops``-neighbourhood's rows.
+
+        Only the rows whose columns all lie in the neighbourhood are kept, and the
+        other columns stay within their outer bounds: a relaxation, so each result
+        is a valid bound. All neighbourhoods are copies in one block-diagonal LP
+        (the objective is separable), solved in one run.
+        """
+        n = len(self.olo)
+        order = np.argsort(self.idx, kind="stable")
+        vstart = np.searchsorted(self.idx[order], np.arange(n + 1))
+        rows_of = self.rid[order]
+        inside = np.zeros(n, dtype=bool)
+        parts_ptr: list[Ints] = []
+        parts_idx: list[Ints] = []
+        parts_val: list[Floats] = []
+        parts_rlo: list[Floats] = []
+        parts_rhi: list[Floats] = []
+        parts_cols: list[Ints] = []
+        seed_at: list[int] = []
+        offset = 0
+        nnz = 0
+        for seed in seeds.tolist():
+            hood = np.array([seed], dtype=np.int64)
+            for _ in range(hops):
+                rows = np.unique(np.concatenate([rows_of[vstart[v]:vstart[v + 1]]
+                                                 for v in hood.tolist()]))
+                if len(rows) == 0:
+                    break
+                ip, ix, _ = _highs.take_rows(self.ptr, self.idx, self.coef, rows)
+                hood = np.union1d(hood, ix)
+            inside[hood] = True
+            rows = np.unique(np.concatenate([rows_of[vstart[v]:vstart[v + 1]]
+                                             for v in hood.tolist()]))
+            ip, ix, d = _highs.take_rows(self.ptr, self.idx, self.coef, rows)
+            full = np.minimum.reduceat(inside[ix], ip[:-1]) if len(rows) else np.zeros(0, bool)
+            keep = rows[full.astype(bool)]
+            ip, ix, d = _highs.take_rows(self.ptr, self.idx, self.coef, keep)
+            local = np.searchsorted(hood, ix) + offset
+            parts_ptr.append(ip[1:] + nnz)
+            parts_idx.append(local)
+            parts_val.append(d)
+            parts_rlo.append(self.rlo[keep])
+            parts_rhi.append(self.rhi[keep])
+            parts_cols.append(hood)
+            seed_at.append(offset + int(np.searchsorted(hood, seed)))
+            inside[hood] = False
+            offset += len(hood)
+            nnz += len(ix)
+        cols = np.concatenate(parts_cols)
+        ptr = np.concatenate([np.zeros(1, dtype=np.int64), *parts_ptr])
+        cost = np.zeros(len(cols))
+        at = np.array(seed_at, dtype=np.int64)
+        cost[at] = sign
+        h = _highs.new_highs()
+        _highs.pass_model(h, self.olo[cols], self.ohi[cols], ptr, np.concatenate(parts_idx),
+                          np.concatenate(parts_val), np.concatenate(parts_rlo),
+                          np.concatenate(parts_rhi), cost)
+        if _highs.run(h) != "optimal":  # never weaker than "no information"
+            return np.full(len(seeds), -sign * INF)
+        out: Floats = _highs.values(h)[at]
+        return out
+
 
 def _solve_blocks(model: _Model, cols: Ints, comp: Ints, lo_res: Floats, hi_res: Floats,
-                  witness_rounds: int) -> bool:
+                  witness_rounds: int, local_hops: int) -> bool:
     """Fill ``lo_res``/``hi_res`` for ``cols`` (global ids) grouped by ``comp`` labels."""
     olo, ohi = model.olo[cols], model.ohi[cols]
     m = len(cols)
@@ -303,6 +374,18 @@ def _solve_blocks(model: _Model, cols: Ints, comp: Ints, lo_res: Floats, hi_res:
                 cost[:] = 0.0
                 cost[opened] = sign
                 absorb(state.solve(cost), state.where)
+    # local relaxations, all in one LP: a bound that a witness attains and that a
+    # neighbourhood's rows alone already imply is exact
+    if local_hops and (open_lo.any() or open_hi.any()):
+        for opened, inner, sign in ((open_lo, inner_lo, 1.0), (open_hi, inner_hi, -1.0)):
+            pos = np.flatnonzero(opened)
+            if len(pos) == 0:
+                continue
+            bound = model.relaxed_bounds(cols[pos], sign, local_hops)
+            near = _CLOSE * np.maximum(1.0, np.abs(inner[pos]))
+            done = (bound >= inner[pos] - near) if sign > 0 else (bound <= inner[pos] + near)
+            (res_lo if sign > 0 else res_hi)[pos[done]] = inner[pos[done]]
+            opened[pos[done]] = False
     # one open bound per component per LP: separable objectives solve in one run
     while open_lo.any() or open_hi.any():
         state.shrink(np.flatnonzero(np.isin(comp, comp[open_lo | open_hi])))
