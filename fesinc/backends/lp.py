@@ -21,7 +21,7 @@ How the domains are computed (not two LPs per variable, DESIGN.md section 3):
    from numpy arrays; witness LPs with summed objectives settle every bound that
    some feasible point attains at its outer bound;
 4. a bound that a witness attains and that the rows of the variable's
-   neighbourhood (two hops in the constraint graph) already imply is exact:
+   neighbourhood (one hop in the constraint graph) already imply is exact:
    these local relaxations are copies in one more block-diagonal LP, one run;
 5. each remaining bound gets its own objective, but one per component is solved
    in the same LP (the objective is separable across components), warm-started
@@ -80,7 +80,7 @@ class LpBackend:
     capabilities: ClassVar[Capabilities] = Capabilities(
         domain_kind=DomainKind.EXACT, explains=True, irreducible=True, tolerance=TOLERANCE)
 
-    def __init__(self, *, witness_rounds: int = 2, local_hops: int = 2,
+    def __init__(self, *, witness_rounds: int = 2, local_hops: int = 1,
                  propagation_rounds: int = 40) -> None:
         self.witness_rounds = witness_rounds
         self.local_hops = local_hops
@@ -132,7 +132,7 @@ def _snap(x: float) -> Fraction:
 # --- exact projections ---------------------------------------------------------------------------
 
 def projections(low: Lowered, propagation_rounds: int = 40, witness_rounds: int = 2,
-                local_hops: int = 2) -> tuple[Floats, Floats] | None:
+                local_hops: int = 1) -> tuple[Floats, Floats] | None:
     """Float lower and upper projections of every column, or ``None`` when infeasible."""
     olo, ohi = _highs.propagate(low, propagation_rounds)
     if np.any(olo > ohi + _highs.FEASIBILITY_TOLERANCE):
