@@ -25,6 +25,7 @@ from pathlib import Path
 
 from fesinc.api import backend_for
 from fesinc.backends.base import Backend, Domains, Status
+from fesinc.backends.registry import ensure_accepts
 from fesinc.blocks import find_block, remove_cps, remove_instance
 from fesinc.blocks import insert_block as insert_block_into
 from fesinc.errors import FesincError, InconsistentError, ModelError
@@ -157,6 +158,7 @@ class Session:
                     introduced: Iterable[str]) -> Domains:
         """The domains of ``model``, or :class:`InconsistentError` with a conflict."""
         system = model.system
+        ensure_accepts(backend, system)
         d = backend.domains(system)
         if d.status is Status.INFEASIBLE:
             raise InconsistentError(f"{what} would make the constraints inconsistent",
