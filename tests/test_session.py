@@ -315,3 +315,21 @@ def test_save_needs_a_path_and_is_atomic(tmp_path: Path) -> None:
     with pytest.raises(FesincError, match="cannot write"):
         s.save(tmp_path / "missing" / "x.json")
     assert s.path == target
+
+
+@pytest.mark.parametrize("backend", EXACT)
+def test_a_degenerate_point_domain_is_reached_with_every_exact_backend(backend: str) -> None:
+    """At c0.t = 58/15 the other times are forced to single points (3.9 and 4); a float
+    backend may lose such a point, the witness keeps it (found by hypothesis)."""
+    doc = {"fesinc": 1, "duration": 4, "min_gap": 0.1,
+           "parameters": [{"name": "p0", "range": [-1, 1]}, {"name": "p1", "range": [-1, 1]}],
+           "control_points": [{"id": "c0", "parameter": "p0", "t": 0, "v": -1},
+                              {"id": "c1", "parameter": "p1", "t": 0.5, "v": -1},
+                              {"id": "c2", "parameter": "p1", "t": 1, "v": -1}],
+           "constraints": [{"id": "k0", "type": "relative_duration", "span": ["c1", "c0"],
+                            "relative_to": ["c0", "c2"], "in": [None, -0.25]}]}
+    s = Session(fesinc.loads(json.dumps(doc)), backend)
+    assert s.domains["c0.t"] == (0, F(58, 15))
+    r = s.move("c0", t=5)
+    assert r.applied == {"c0.t": F(58, 15)}
+    assert s.model.cp["c1"].t == F(39, 10) and s.model.cp["c2"].t == 4 and satisfied(s)

@@ -426,7 +426,9 @@ class _Run:
                 break
             inner = self._domains(inner_sys, fixed)
             if inner is None or not inner.feasible:
-                break
+                # W solves this system exactly: a float backend lost it (a degenerate
+                # point domain, crossed bounds). The witness's value is attainable.
+                return (self.W[i], self.W[i]), None
             ilo, ihi = self._ends(inner, self.names[i], i)
             if whole:
                 self._tighten(ball, inner)
@@ -472,6 +474,8 @@ class _Run:
             ball, _ = self._ball((i,), None)
             system, fixed = self._local(ball, self.T)
             d = self._domains(system, fixed)
+            if (d is None or not d.feasible) and self.W is not None:
+                return (self.W[i], self.W[i])  # the backend lost what W proves feasible
             if d is None or not d.feasible:
                 self.dead_end(i, "its domain is empty given the values chosen so far")
             for v in ball:
