@@ -19,10 +19,13 @@ their values. What it does to stay fast is invisible in the result:
   with the border fixed to ``W`` give attainable (inner) bounds, with the border free
   inside its known bounds they give valid (outer) bounds; when they agree the end is
   exact. The neighbourhood grows until they do (at worst: the whole component, which
-  is exact by definition).
+  is exact by definition). The outer bounds may come from ``interval`` (bounds
+  propagation, cheap; any superset serves); the backend itself is never asked about
+  an infeasible system on this path (explaining infeasibility is what costs).
 
-A backend with *outer* domains cannot prove anything attainable; the engine then
-asks it for the domains of the variable's component and may dead-end, which raises
+A backend with *outer* domains cannot prove anything attainable: the engine
+chooses on its (local) outer bounds and checks the choice with a witness; with no
+witness to fall back on it may dead-end, which raises
 :class:`~fesinc.errors.DeadEndError` naming the variable and the backend. Float
 backends answer within a tolerance: a value they allow that fails the exact check
 is nudged towards ``W`` (which is exact) until it passes. Every result is checked
