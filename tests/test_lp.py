@@ -162,3 +162,17 @@ def test_every_shortcut_gives_the_same_domains() -> None:
     want = LpBackend(witness_rounds=0, local_hops=0).domains(system).bounds
     for options in ({"local_hops": 1}, {"local_hops": 3}, {"witness_rounds": 1}):
         assert LpBackend(**options).domains(system).bounds == want
+
+
+def test_conflict_in_a_generated_scene_is_irreducible() -> None:
+    """IIS first (elastic LP, then a true IIS), then the deletion filter: fast and minimal."""
+    m = generate_scene(400)
+    a, b = m.control_points[0].id, m.control_points[5].id
+    bad = Duration(id="bad", interval=_iv("30", None), from_cp=a, to_cp=b)
+    system = m.with_constraints((*m.constraints, bad)).system
+    res = LP.feasible(system)
+    assert res.status is Status.INFEASIBLE and "bad" in res.conflict
+    conflict = set(res.conflict)
+    assert not is_feasible(system.only(conflict))
+    for o in conflict:
+        assert is_feasible(system.only(conflict - {o}))

@@ -559,9 +559,10 @@ def _solve_exact(eqs: list[tuple[dict[int, Fraction], Fraction]], unknowns: list
 def conflict(system: LinearSystem, fixed: Mapping[str, Fraction] = NO_FIXED) -> tuple[str, ...]:
     """An irreducible set of origins whose rows (with the fixings) are infeasible.
 
-    HiGHS's IIS gives a small infeasible row set; a deletion filter over its
-    origins then drops every origin whose removal keeps the rest infeasible, so
-    that dropping any one remaining origin makes the rest feasible.
+    HiGHS's IIS (elastic LP, then a true IIS within it) gives a small infeasible
+    row set; a deletion filter over its origins then drops every origin whose
+    removal keeps the rest infeasible, so that dropping any one remaining origin
+    makes the rest feasible.
     """
     full = system.with_fixed(fixed) if fixed else system
     candidates = _iis_origins(full)
@@ -592,9 +593,12 @@ def _iis_origins(system: LinearSystem) -> list[str] | None:
                       csr.lo, csr.hi)
     if _highs.run(h) != "infeasible":
         return None
-    h.setOptionValue("iis_strategy", 4)
-    status, iis = h.getIis()
-    if status != highspy.HighsStatus.kOk or not iis.valid_ or not len(iis.row_index_):
-        return None
-    rows = system.rows
-    return list(dict.fromkeys(rows[i].origin for i in iis.row_index_))
+    # 6 = elastic LP, then a true IIS inside its answer: 40 ms at 1000 CPs, where the true
+    # IIS from scratch (4) takes 10 s; the elastic LP alone (2) is the fallback
+    for strategy in (6, 2):
+        h.setOptionValue("iis_strategy", strategy)
+        status, iis = h.getIis()
+        if status == highspy.HighsStatus.kOk and iis.valid_ and len(iis.row_index_):
+            rows = system.rows
+            return list(dict.fromkeys(rows[i].origin for i in iis.row_index_))
+    return None
