@@ -28,6 +28,7 @@ from fesinc.model import (
     compile_model,
     evaluate,
 )
+from fesinc.session import Session
 from fesinc.strategies import solve
 
 __version__ = "0.1.0"
@@ -47,6 +48,7 @@ __all__ = [
     "Model",
     "ModelError",
     "Parameter",
+    "Session",
     "Strategy",
     "UnknownBackendError",
     "UnsupportedConstraintError",
