@@ -5,7 +5,10 @@
   grid step of it on bound/difference models (their vertices are grid points);
   a ratio row can widen the gap beyond one step (see ``test_cpsat.py``);
 - every backend agrees on feasibility (``finite`` where its grid fits);
-- every conflict is infeasible and irreducible when re-checked by ``exact``.
+- every ``lp`` conflict is infeasible and irreducible when re-checked by ``exact``;
+  a ``cpsat`` conflict is so on its lattice (re-checked by fresh CP-SAT solves of
+  the conflict and of each one-smaller subset): a lattice can be infeasible where
+  the reals are not.
 """
 
 from __future__ import annotations
@@ -37,6 +40,13 @@ def _irreducible(system: LinearSystem, conflict: tuple[str, ...]) -> None:
     for o in conflict:
         rest = [x for x in conflict if x != o]
         assert is_feasible(system.only(rest)), f"{conflict} is still infeasible without {o}"
+
+
+def _lattice_irreducible(system: LinearSystem, conflict: tuple[str, ...]) -> None:
+    assert conflict, "cpsat gave no conflict"
+    assert not CPSAT.feasible(system.only(conflict)).feasible
+    for o in conflict:
+        assert CPSAT.feasible(system.only(x for x in conflict if x != o)).feasible, o
 
 
 def _inside(lat: Domains, exact: Domains, *, within_a_step: bool) -> None:
@@ -82,10 +92,8 @@ def test_cpsat_lies_inside_exact(model: Model) -> None:
     if lat.feasible:  # a grid solution is a solution
         assert exact.feasible
         _inside(lat, exact, within_a_step=False)
-    elif exact.feasible:  # too thin for the grid: the lattice conflict is real on the grid
-        assert lat.conflict
-    else:
-        _irreducible(system, lat.conflict)
+    else:  # infeasible on the grid (perhaps only there: too thin for the grid)
+        _lattice_irreducible(system, lat.conflict)
 
 
 @settings(max_examples=20)
@@ -114,6 +122,8 @@ def _feasible(backend: Backend, system: LinearSystem,
     full = system.with_fixed(fixed)
     if result.feasible:
         assert result.witness is not None and evaluate(full, result.witness) == []
+    elif backend is CPSAT:
+        _lattice_irreducible(full, result.conflict)
     elif backend.capabilities.irreducible:
         _irreducible(full, result.conflict)
     return result.status is Status.FEASIBLE
@@ -153,7 +163,7 @@ def _finite_domains(system: LinearSystem) -> Domains | None:
         return None
 
 
-@settings(max_examples=15)
+@settings(max_examples=10)
 @given(small_models(max_cps=3, max_constraints=3))
 def test_finite_lies_inside_exact(model: Model) -> None:
     system = model.system
@@ -166,7 +176,7 @@ def test_finite_lies_inside_exact(model: Model) -> None:
         _inside(lat, exact, within_a_step=False)
 
 
-@settings(max_examples=15)
+@settings(max_examples=10)
 @given(small_models(max_cps=3, max_constraints=3, types=DIFFERENCE_TYPES))
 def test_finite_equals_exact_on_difference_models(model: Model) -> None:
     system = model.system

@@ -172,21 +172,42 @@ class _Grid:
         return None if found is None else [found[i] for i in range(self.n)]
 
     def projections(self, first: list[int]) -> tuple[list[int], list[int]]:
-        """Scan every variable's grid values from each end until a solution holds it."""
+        """Each variable's grid min and max, by bisection on "a solution with x <= m exists".
+
+        That question is monotone in ``m``, so about ``log2(points)`` searches find each
+        end; every solution found narrows the other variables' searches too.
+        """
         lo, hi = self.box
         best_lo, best_hi = list(first), list(first)
+
+        def found(x: list[int]) -> None:
+            for k, v in enumerate(x):
+                best_lo[k] = min(best_lo[k], v)
+                best_hi[k] = max(best_hi[k], v)
+
         for i in range(self.n):
-            for sign in (1, -1):
-                v = lo[i] if sign > 0 else hi[i]
-                while (v < best_lo[i]) if sign > 0 else (v > best_hi[i]):
-                    box_lo, box_hi = list(lo), list(hi)
-                    box_lo[i] = box_hi[i] = v
-                    x = self.solution((box_lo, box_hi))
-                    if x is not None:  # every solution found narrows the other scans too
-                        best_lo = [min(a, b) for a, b in zip(best_lo, x, strict=True)]
-                        best_hi = [max(a, b) for a, b in zip(best_hi, x, strict=True)]
-                        break
-                    v += sign
+            a, b = lo[i], best_lo[i]  # the min lies in [a, b]; b is attained
+            while a < b:
+                m = (a + b) // 2
+                box_hi = list(hi)
+                box_hi[i] = m
+                x = self.solution((lo, box_hi))
+                if x is None:
+                    a = m + 1
+                else:
+                    found(x)
+                    b = best_lo[i]
+            a, b = best_hi[i], hi[i]  # the max lies in [a, b]; a is attained
+            while a < b:
+                m = (a + b + 1) // 2
+                box_lo = list(lo)
+                box_lo[i] = m
+                x = self.solution((box_lo, hi))
+                if x is None:
+                    b = m - 1
+                else:
+                    found(x)
+                    a = best_hi[i]
         return best_lo, best_hi
 
     def witness(self, x: Sequence[int]) -> dict[str, Fraction]:
