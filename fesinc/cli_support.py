@@ -41,6 +41,7 @@ from typer.core import TyperGroup
 
 from fesinc.errors import FesincError, FormatError, InconsistentError
 from fesinc.model.numbers import decimal_text, is_decimal
+from fesinc.native import native_stdout_silenced
 
 BackendOption = Annotated[str | None, typer.Option(
     "--backend", "-b", metavar="NAME", show_default=False,
@@ -307,38 +308,6 @@ def print_json(node: Any) -> None:
 def note(message: str) -> None:
     """A one-line remark for the person at the terminal, on stderr (never mixed with output)."""
     sys.stderr.write(f"{message}\n")
-
-
-@contextmanager
-def native_stdout_silenced() -> Iterator[None]:
-    """Discard what native solver libraries print on file descriptor 1 (HiGHS prints a
-    banner when first constructed), so that stdout carries only the command's output
-    (JSON, a model file) and stderr only its one-line messages. Python-level output is
-    not touched: commands print after the work is done."""
-    try:
-        sys.stdout.flush()
-        saved = os.dup(1)
-        sink = os.open(os.devnull, os.O_WRONLY)
-    except (OSError, ValueError):  # no real descriptor 1: nothing native can reach it
-        yield
-        return
-    try:
-        os.dup2(sink, 1)
-        yield
-    finally:
-        _flush_c_stdio()
-        os.dup2(saved, 1)
-        os.close(saved)
-        os.close(sink)
-
-
-def _flush_c_stdio() -> None:
-    try:
-        import ctypes
-
-        ctypes.CDLL(None).fflush(None)
-    except (OSError, AttributeError, TypeError):  # no C library to flush (not POSIX)
-        pass
 
 
 @contextmanager

@@ -176,11 +176,22 @@ def components(n: int, indptr: Ints, indices: Ints) -> Ints:
         labels = new
 
 
+_banner_silenced = False
+
+
 def new_highs(*, primal: bool = False) -> Any:
     """A silent HiGHS instance with tight tolerances (threads are never touched after a run)."""
     import highspy
 
-    h = highspy.Highs()  # type: ignore[no-untyped-call]
+    from fesinc.native import native_stdout_silenced
+
+    global _banner_silenced
+    if _banner_silenced:
+        h = highspy.Highs()  # type: ignore[no-untyped-call]
+    else:  # only the first instance prints the banner: send it to /dev/null
+        with native_stdout_silenced():
+            h = highspy.Highs()  # type: ignore[no-untyped-call]
+        _banner_silenced = True
     h.setOptionValue("output_flag", False)
     h.setOptionValue("presolve", "off")
     h.setOptionValue("primal_feasibility_tolerance", FEASIBILITY_TOLERANCE)
