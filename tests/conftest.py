@@ -8,8 +8,10 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, settings
 
+# The default profile is derandomized so that CI's run time and answers are reproducible;
+# FESINC_HYPOTHESIS=thorough explores ten times as many fresh random examples.
 settings.register_profile(
-    "default", max_examples=40, deadline=None,
+    "default", max_examples=40, deadline=None, derandomize=True,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 settings.register_profile(
     "thorough", max_examples=400, deadline=None,

@@ -70,3 +70,11 @@ def test_large_grids_are_refused_naming_other_backends() -> None:
 def test_too_many_variables_by_capability() -> None:
     assert FI.capabilities.max_variables is not None
     assert len(generate_scene(40).system.variables) > FI.capabilities.max_variables
+
+
+
+def test_a_search_past_its_budget_is_refused_not_left_running() -> None:
+    m = _model([Speed(id="s", interval=_iv("0.25", None), from_cp="a", to_cp="b")])
+    assert FiniteBackend(step="0.25").domains(m.system).feasible
+    with pytest.raises(UnsupportedConstraintError, match="budget of 50 row checks"):
+        FiniteBackend(step="0.25", max_checks=50).domains(m.system)

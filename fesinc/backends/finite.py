@@ -52,6 +52,11 @@ from fesinc.model.numbers import to_fraction
 
 MAX_VARIABLES = 12
 MAX_POINTS = 401
+MAX_CHECKS = 2_000_000  # row checks one domains() or feasible() call may spend (a few s)
+
+
+class _BudgetSpent(Exception):
+    """Raised inside python-constraint's search when the row-check budget is spent."""
 
 
 def auto_step(system: LinearSystem, fixed: Mapping[str, Fraction]) -> Fraction:
@@ -88,6 +93,10 @@ class FiniteBackend:
         ``"auto"`` (see the module docstring) or one grid step for every variable.
     max_points:
         Most grid values one variable may take before the model is refused.
+    max_checks:
+        Most row checks one call may spend; backtracking over a grid is exponential
+        in the worst case, so a search that would take longer is refused instead
+        (:class:`UnsupportedConstraintError`), never left to run for minutes.
     """
 
     name: ClassVar[str] = "finite"
@@ -95,9 +104,11 @@ class FiniteBackend:
         domain_kind=DomainKind.LATTICE, fallback_kind=DomainKind.LATTICE,
         max_variables=MAX_VARIABLES)
 
-    def __init__(self, *, step: object = "auto", max_points: int = MAX_POINTS) -> None:
+    def __init__(self, *, step: object = "auto", max_points: int = MAX_POINTS,
+                 max_checks: int = MAX_CHECKS) -> None:
         self.step = None if step == "auto" else to_fraction(step, "backends.finite.step")
         self.max_points = max_points
+        self.max_checks = max_checks
 
     @staticmethod
     def available() -> Availability:
@@ -139,16 +150,18 @@ class _Grid:
         lo, hi = int_box(self.rows, self.n)
         for i, name in enumerate(system.variables):
             if lo[i] == -BIG or hi[i] == BIG:
-                self._refuse(f"variable {name} has no finite range to enumerate")
+                self._refuse(f"grid too large: variable {name} has no finite range to enumerate")
             if hi[i] - lo[i] + 1 > backend.max_points:
-                self._refuse(f"variable {name} would take {hi[i] - lo[i] + 1} grid values "
+                self._refuse(f"grid too large: variable {name} would take "
+                             f"{hi[i] - lo[i] + 1} grid values "
                              f"(step {self.steps[i]}), more than max_points="
                              f"{backend.max_points}")
         self.box = (lo, hi)
+        self.budget = self.checks_left = backend.max_checks
 
     def _refuse(self, why: str) -> None:
         others = [n for n in accepting(self.system) if n != "finite"]
-        raise UnsupportedConstraintError(f"grid too large: {why}", backend="finite",
+        raise UnsupportedConstraintError(why, backend="finite",
                                          accepting=others)
 
     def solution(self, box: tuple[Sequence[int], Sequence[int]],
@@ -167,9 +180,25 @@ class _Grid:
                 if (row.lo is not None and row.lo > 0) or (row.hi is not None and row.hi < 0):
                     return None
                 continue
-            problem.addConstraint(FunctionConstraint(_checker(row)), list(row.cols))
-        found: dict[Any, int] | None = problem.getSolution()
+            problem.addConstraint(FunctionConstraint(self._checker(row)), list(row.cols))
+        try:
+            found: dict[Any, int] | None = problem.getSolution()
+        except _BudgetSpent:
+            self._refuse(f"search too long: it spent its budget of {self.budget:,} row checks "
+                         "(raise max_checks, or use an exact backend)")
         return None if found is None else [found[i] for i in range(self.n)]
+
+    def _checker(self, row: IntRow) -> Callable[..., bool]:
+        coefs, lo, hi = row.coefs, row.lo, row.hi
+
+        def ok(*xs: int) -> bool:
+            self.checks_left -= 1
+            if self.checks_left < 0:
+                raise _BudgetSpent
+            s = sum(a * x for a, x in zip(coefs, xs, strict=True))
+            return (lo is None or s >= lo) and (hi is None or s <= hi)
+
+        return ok
 
     def projections(self, first: list[int]) -> tuple[list[int], list[int]]:
         """Each variable's grid min and max, by bisection on "a solution with x <= m exists".
@@ -213,12 +242,3 @@ class _Grid:
     def witness(self, x: Sequence[int]) -> dict[str, Fraction]:
         return grid_witness(self.system, self.full, x, self.steps, backend="finite")
 
-
-def _checker(row: IntRow) -> Callable[..., bool]:
-    coefs, lo, hi = row.coefs, row.lo, row.hi
-
-    def ok(*xs: int) -> bool:
-        s = sum(a * x for a, x in zip(coefs, xs, strict=True))
-        return (lo is None or s >= lo) and (hi is None or s <= hi)
-
-    return ok
