@@ -18,14 +18,13 @@ from __future__ import annotations
 
 import os
 import warnings
-from collections.abc import Iterable
 from dataclasses import dataclass, replace
 from fractions import Fraction
 from pathlib import Path
 
 from fesinc.api import backend_for
-from fesinc.backends.base import Backend, Domains, Status
-from fesinc.backends.registry import ensure_accepts
+from fesinc.backends.base import Backend, Domains, Status, deletion_filter
+from fesinc.backends.registry import accepting, ensure_accepts, get
 from fesinc.blocks import find_block, remove_cps, remove_instance
 from fesinc.blocks import insert_block as insert_block_into
 from fesinc.errors import FesincError, InconsistentError, ModelError
@@ -66,12 +65,11 @@ def _origins_conflict(system: LinearSystem, backend: Backend,
                       candidates: tuple[str, ...]) -> tuple[str, ...]:
     """Shrink an infeasible set of origins until dropping any one makes it feasible
     (by ``backend``'s judgement)."""
-    current = list(candidates)
-    for origin in list(current):
-        trial = [o for o in current if o != origin]
-        if trial and backend.feasible(system.only(trial)).status is Status.INFEASIBLE:
-            current = trial
-    return tuple(current)
+    def infeasible(trial: list[str]) -> list[str] | None:
+        refuted = trial and backend.feasible(system.only(trial)).status is Status.INFEASIBLE
+        return trial if refuted else None
+
+    return deletion_filter(candidates, infeasible)
 
 
 class Session:
@@ -89,7 +87,7 @@ class Session:
         self._path = Path(path) if path is not None else None
         self._undo: list[tuple[str, _State]] = []
         self._redo: list[tuple[str, _State]] = []
-        d = self._consistent(model, b, "opening the model", ())
+        d = self._consistent(model, b, "opening the model")
         solved = resolve(model, model.strategy, b, domains=d).model
         self._state = _State(solved, b, d)
         self._saved: _State | None = self._state if solved is model else None
@@ -154,31 +152,39 @@ class Session:
 
     # --- the transaction ---------------------------------------------------------------------
 
-    def _consistent(self, model: Model, backend: Backend, what: str,
-                    introduced: Iterable[str]) -> Domains:
+    def _consistent(self, model: Model, backend: Backend, what: str) -> Domains:
         """The domains of ``model``, or :class:`InconsistentError` with a conflict."""
         system = model.system
         ensure_accepts(backend, system)
         d = backend.domains(system)
         if d.status is Status.INFEASIBLE:
             raise InconsistentError(f"{what} would make the constraints inconsistent",
-                                    conflict=self._conflict(system, backend, d, introduced))
+                                    conflict=self._conflict(system, backend, d))
         return d
 
     @staticmethod
-    def _conflict(system: LinearSystem, backend: Backend, d: Domains,
-                  introduced: Iterable[str]) -> tuple[str, ...]:
+    def _conflict(system: LinearSystem, backend: Backend, d: Domains) -> tuple[str, ...]:
+        """The conflicting origins: the backend's own (reduced by a deletion filter when it
+        does not promise irreducible ones), else those of an available backend that
+        explains irreducibly, else none — never a guess."""
         found = d.conflict or backend.feasible(system).conflict
         if found and not backend.capabilities.irreducible and len(found) <= FILTER_LIMIT:
             found = _origins_conflict(system, backend, tuple(found))
-        return tuple(found) or tuple(introduced)
+        if found:
+            return tuple(found)
+        for name in accepting(system):
+            other = get(name)
+            if other.capabilities.irreducible and other.name != backend.name:
+                explained = other.feasible(system)
+                if explained.status is Status.INFEASIBLE and explained.conflict:
+                    return tuple(explained.conflict)
+        return ()
 
-    def _apply(self, label: str, model: Model, *, introduced: Iterable[str] = (),
-               backend: Backend | None = None) -> Model:
+    def _apply(self, label: str, model: Model, *, backend: Backend | None = None) -> Model:
         """Check, compute domains, re-solve and commit ``model``; returns the committed
         model. Nothing changes when any step raises."""
         b = backend or self._state.backend
-        d = self._consistent(model, b, label, introduced)
+        d = self._consistent(model, b, label)
         solved = resolve(model, model.strategy, b, domains=d).model
         self._commit(label, _State(solved, b, d))
         return solved
@@ -233,8 +239,7 @@ class Session:
         check_id(id, "control point")
         cp = ControlPoint(id=id, parameter=parameter, t=to_fraction(t, "t"),
                           v=to_fraction(v, "v"))
-        self._apply(f"add {id}", replace(model, control_points=(*model.control_points, cp)),
-                    introduced=(f"time:{id}", f"value:{id}"))
+        self._apply(f"add {id}", replace(model, control_points=(*model.control_points, cp)))
         return id
 
     def delete_cp(self, cp_id: str, cascade: bool = False) -> None:
@@ -256,8 +261,7 @@ class Session:
             c = replace(c, id=generated_constraint_id(c, set(model.constraint) | set(model.cp)))
         if c.id in model.constraint:
             raise ModelError(f"a constraint '{c.id}' exists already", where="add_constraint")
-        self._apply(f"add constraint {c.id}", model.with_constraints((*model.constraints, c)),
-                    introduced=(c.id,))
+        self._apply(f"add constraint {c.id}", model.with_constraints((*model.constraints, c)))
         return c.id
 
     def delete_constraint(self, cid: str) -> None:
@@ -280,7 +284,7 @@ class Session:
                              where="modify_constraint")
         c = replace(c, id=cid)
         new = model.with_constraints(c if x.id == cid else x for x in model.constraints)
-        self._apply(f"modify constraint {cid}", new, introduced=(cid,))
+        self._apply(f"modify constraint {cid}", new)
 
     def freeze(self, entry: str, *more: str) -> None:
         """Freeze CPs (``"ly0"``: both coordinates) or single coordinates (``"ly0.t"``),
@@ -334,7 +338,7 @@ class Session:
         b = find_block(model, block)
         new = insert_block_into(model, b, at, prefix)
         inst = new.instances[-1]
-        self._apply(f"insert {b.name} as {inst.name}", new, introduced=inst.constraints)
+        self._apply(f"insert {b.name} as {inst.name}", new)
         return inst
 
     def delete_instance(self, name: str, cascade: bool = False) -> None:
@@ -358,7 +362,7 @@ class Session:
         """Use another backend; its domains replace the current ones."""
         st = self._state
         b = backend_for(name, st.model)
-        d = self._consistent(st.model, b, f"switching to backend '{b.name}'", ())
+        d = self._consistent(st.model, b, f"switching to backend '{b.name}'")
         self._commit(f"backend {b.name}", _State(st.model, b, d))
 
     # --- history and files ---------------------------------------------------------------------

@@ -333,3 +333,36 @@ def test_a_degenerate_point_domain_is_reached_with_every_exact_backend(backend: 
     r = s.move("c0", t=5)
     assert r.applied == {"c0.t": F(58, 15)}
     assert s.model.cp["c1"].t == F(39, 10) and s.model.cp["c2"].t == 4 and satisfied(s)
+
+
+def test_a_conflict_the_backend_cannot_explain_is_explained_by_one_that_can() -> None:
+    """interval refutes this addition (its box empties on ratio and speed rows) but has no
+    negative cycle to name: the session asks an explaining backend, never guesses."""
+    from fesinc.backends.exact import irreducible_conflict, is_feasible
+    from fesinc.errors import InconsistentError
+    from fesinc.io import loads
+    from fesinc.io.jsonformat import constraint_from_json
+
+    model = loads('''{"fesinc": 1, "duration": 10, "fps": 25,
+      "parameters": [{"name": "p", "range": [0, 1]}, {"name": "q", "range": [0, 1]},
+                     {"name": "r", "range": [0, 1]}],
+      "control_points": [{"id": "c0", "parameter": "p", "t": 0, "v": 0},
+                         {"id": "c1", "parameter": "q", "t": 1, "v": 0},
+                         {"id": "c2", "parameter": "r", "t": 3, "v": 0}],
+      "constraints": [
+        {"id": "rel", "type": "relative_duration", "span": ["c1", "c2"],
+         "relative_to": ["c0", "c1"], "in": [2, null]},
+        {"id": "g", "type": "duration", "from": "c0", "to": "c1", "in": [1, null]},
+        {"id": "vr", "type": "value_range", "cp": "c2", "in": [0, 0.1]}],
+      "frozen": ["c0.t"]}''')
+    session = Session(model, backend="interval")
+    speed = constraint_from_json({"id": "sp", "type": "speed", "from": "c0", "to": "c2",
+                                  "in": [0.5, None]}, model)
+    with pytest.raises(InconsistentError) as info:
+        session.add_constraint(speed)
+    conflict = info.value.conflict
+    assert "sp" in conflict
+    system = session.model.with_constraints([*session.model.constraints, speed]).system
+    assert not is_feasible(system.only(conflict))
+    assert irreducible_conflict(system, conflict) == conflict
+    assert session.model == model

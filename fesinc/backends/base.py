@@ -11,7 +11,7 @@ anywhere by hand.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
 from fractions import Fraction
@@ -198,3 +198,27 @@ def certify(system: LinearSystem, values: Mapping[str, float | Fraction], *, bac
     detail = ", ".join(f"{v.origin} by {float(v.amount):.3g}" for v in worst[:5])
     raise BackendFailedError(f"backend '{backend}' returned a solution that does not check "
                              f"exactly: it violates {detail}")
+
+
+# --- conflicts ------------------------------------------------------------------------------------
+
+def deletion_filter(candidates: Iterable[str],
+                    infeasible: Callable[[list[str]], Sequence[str] | None]) -> tuple[str, ...]:
+    """Shrink an infeasible set of origins until dropping any one of them makes it feasible.
+
+    ``infeasible(subset)`` returns ``None`` when the rows of ``subset`` are feasible, else
+    an infeasible part of it: the subset itself, or a smaller core a solver found
+    (CP-SAT's assumptions), which lets the filter skip origins it would test in vain.
+    The one deletion filter of the package: every backend that promises irreducible
+    conflicts, and the session for those that do not, call it.
+    """
+    keep = list(dict.fromkeys(candidates))
+    for origin in list(keep):
+        if origin not in keep:
+            continue
+        trial = [o for o in keep if o != origin]
+        core = infeasible(trial)
+        if core is not None:
+            inside = set(core)
+            keep = [o for o in trial if o in inside] or trial
+    return tuple(keep)

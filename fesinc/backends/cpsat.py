@@ -60,6 +60,7 @@ from fesinc.backends.base import (
     Domains,
     Result,
     Status,
+    deletion_filter,
     requires,
 )
 from fesinc.backends.registry import register
@@ -369,12 +370,4 @@ class _Lattice:
         core = infeasible(origins)
         if core is None:
             raise BackendFailedError("backend 'cpsat': the lattice was infeasible, then feasible")
-        keep = list(core)
-        for origin in list(core):
-            if origin not in keep:
-                continue
-            trial = [o for o in keep if o != origin]
-            smaller = infeasible(trial)
-            if smaller is not None:
-                keep = [o for o in trial if o in set(smaller)] or trial
-        return tuple(keep)
+        return deletion_filter(core, infeasible)

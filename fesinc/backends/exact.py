@@ -25,7 +25,15 @@ from dataclasses import replace
 from fractions import Fraction
 from typing import ClassVar
 
-from fesinc.backends.base import NO_FIXED, Capabilities, DomainKind, Domains, Result, Status
+from fesinc.backends.base import (
+    NO_FIXED,
+    Capabilities,
+    DomainKind,
+    Domains,
+    Result,
+    Status,
+    deletion_filter,
+)
 from fesinc.backends.registry import register
 from fesinc.errors import BackendFailedError
 from fesinc.model.linear import LinearSystem, Row, Violation, evaluate
@@ -312,11 +320,8 @@ def irreducible_conflict(system: LinearSystem, candidates: Iterable[str]) -> tup
     if is_feasible(system.only(keep)):
         raise BackendFailedError("exact: the conflict explanation is not infeasible "
                                  f"({', '.join(keep)})")
-    for origin in list(keep):
-        trial = [o for o in keep if o != origin]
-        if not is_feasible(system.only(trial)):
-            keep = trial
-    return tuple(keep)
+    return deletion_filter(keep, lambda trial: None if is_feasible(system.only(trial))
+                           else trial)
 
 
 def _witness(system: LinearSystem, s: Simplex) -> dict[str, Fraction]:

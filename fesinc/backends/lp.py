@@ -49,6 +49,7 @@ from fesinc.backends.base import (
     Result,
     Status,
     certify,
+    deletion_filter,
     rationalize,
     requires,
 )
@@ -570,12 +571,8 @@ def conflict(system: LinearSystem, fixed: Mapping[str, Fraction] = NO_FIXED) -> 
         candidates = list(full.origins)
         if _feasible(full):
             raise BackendFailedError("HiGHS found the system infeasible, then feasible")
-    keep = list(candidates)
-    for origin in list(candidates):
-        trial = [o for o in keep if o != origin]
-        if not _feasible(full.only(trial)):
-            keep = trial
-    return tuple(keep)
+    return deletion_filter(candidates, lambda trial: None if _feasible(full.only(trial))
+                           else trial)
 
 
 def _feasible(system: LinearSystem) -> bool:
