@@ -147,7 +147,7 @@ def errors_to_exit() -> Iterator[None]:
         fail("interrupted", 130)
     except BrokenPipeError:  # `fesinc ... | head`: the reader left; nothing to say
         sys.stderr = open(os.devnull, "w")  # noqa: SIM115 - silence the interpreter's flush
-        raise typer.Exit(1) from None
+        raise typer.Exit(141) from None  # 128 + SIGPIPE, as a shell reports it; not a "no"
     except OSError as exc:
         if debug_enabled():
             traceback.print_exc()

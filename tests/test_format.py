@@ -199,6 +199,11 @@ BAD_INPUTS = {
     "not an object": ("[1, 2]", "expected an object"),
     "no version": (mutate('"fesinc": 1,', ""), "missing field 'fesinc'"),
     "version 2": (mutate('"fesinc": 1,', '"fesinc": 2,'), "unsupported format version"),
+    "version 2 without this version's fields": ('{"fesinc": 2, "scenes": []}',
+                                                "$.fesinc: unsupported format version 2"),
+    "huge number": (mutate('"duration": 4.0', '"duration": 1e400'),
+                    "$.duration: a number of about 1e400 is too large"),
+    "huge rational": (mutate('"9/10"', '"9e30/1"'), "(c6).in[0]: 9e30/1 is too large"),
     "unknown top field": (mutate('"fesinc": 1,', '"fesinc": 1, "colour": "red",'),
                           "$.colour: unknown field 'colour'"),
     "unknown type": (mutate('"type": "speed"', '"type": "velocity"'),
@@ -266,6 +271,12 @@ def test_bad_input_named_error(case: str, tmp_path: Path) -> None:
     assert message.startswith(f"{path}: "), message
     assert expected in message, message
     assert "\n" not in message
+
+
+def test_a_byte_order_mark_is_accepted(tmp_path: Path) -> None:
+    path = tmp_path / "bom.json"
+    path.write_bytes(b"\xef\xbb\xbf" + README_EXAMPLE.encode())
+    assert load(path) == loads(README_EXAMPLE)
 
 
 def test_missing_file_is_a_format_error(tmp_path: Path) -> None:

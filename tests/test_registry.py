@@ -105,3 +105,13 @@ def test_import_fesinc_imports_no_solver() -> None:
                          env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}, check=False)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == ""
+
+
+def test_an_empty_backend_name_is_refused_not_the_default() -> None:
+    import pytest
+
+    from fesinc.backends import get
+    from fesinc.errors import UnknownBackendError
+
+    with pytest.raises(UnknownBackendError, match="an empty backend name; registered"):
+        get("")

@@ -146,7 +146,10 @@ def config(directory: str | os.PathLike[str] | None = None) -> tuple[dict[str, A
 def resolve_name(name: str | None = None, *,
                  directory: str | os.PathLike[str] | None = None) -> tuple[str, str]:
     """The backend name to use and where it came from (argument, env, a file, default)."""
-    if name:
+    if name is not None:
+        if not name.strip():
+            raise UnknownBackendError(f"an empty backend name; registered backends: "
+                                      f"{_describe_all()}")
         return name, "argument"
     env = os.environ.get(ENV_VAR, "").strip()
     if env:

@@ -217,11 +217,11 @@ def _parse_model(r: _Reader, doc: Any, path: str, embedded: bool = False) -> Mod
     if embedded:
         r.obj(doc, path, top_required, ("fesinc", *optional))
     else:
-        r.obj(doc, path, ("fesinc", *top_required), optional)
-        version = doc["fesinc"]
-        if version != FORMAT_VERSION:
-            raise r.fail(f"{path}.fesinc", f"unsupported format version {_kind(version)} "
+        # the version first: a file of another version need not have this one's fields
+        if isinstance(doc, dict) and "fesinc" in doc and doc["fesinc"] != FORMAT_VERSION:
+            raise r.fail(f"{path}.fesinc", f"unsupported format version {doc['fesinc']!r} "
                          f"(this fesinc reads version {FORMAT_VERSION})")
+        r.obj(doc, path, ("fesinc", *top_required), optional)
     name = r.string(doc.get("name", ""), f"{path}.name")
     kind = r.string(doc.get("kind", "animation"), f"{path}.kind")
     duration = r.number(doc["duration"], f"{path}.duration")
@@ -384,7 +384,7 @@ def load(path: str | os.PathLike[str]) -> Model:
     except OSError as exc:
         raise FormatError(f"cannot read: {exc.strerror or exc}", file=name) from None
     try:
-        text = raw.decode("utf-8")
+        text = raw.decode("utf-8-sig")  # a byte-order mark some editors write is fine
     except UnicodeDecodeError as exc:
         raise FormatError(f"not UTF-8 text (byte {exc.start})", file=name) from None
     return loads(text, name)

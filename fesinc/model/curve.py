@@ -15,6 +15,10 @@ from fractions import Fraction
 
 from fesinc.errors import ModelError
 from fesinc.model.animation import ControlPoint, Model
+from fesinc.model.numbers import fraction_text
+
+MAX_FRAMES = 10_000_000
+"""The most frames an export samples (a day at 100 fps); more is an error, not a hang."""
 
 
 def value_at(cps: Sequence[ControlPoint], t: Fraction, default: Fraction = Fraction(0)) -> Fraction:
@@ -58,4 +62,8 @@ def frame_times(model: Model, fps: Fraction | None = None) -> list[Fraction]:
     if rate <= 0:
         raise ModelError(f"fps must be positive, got {rate}", where="fps")
     last = int(model.duration * rate)  # floor: both are positive
+    if last >= MAX_FRAMES:
+        raise ModelError(f"{last + 1:,} frames at {fraction_text(rate)} fps over "
+                         f"{fraction_text(model.duration)} s: more than the {MAX_FRAMES:,} "
+                         "frames fesinc samples at once", where="fps")
     return [Fraction(k) / rate for k in range(last + 1)]

@@ -19,8 +19,33 @@ NumberLike = int | float | str | Fraction | Decimal
 _RATIONAL = re.compile(r"^\s*[-+]?(\d+(\.\d*)?|\.\d+)([eE][-+]?\d+)?(\s*/\s*\d+)?\s*$")
 
 
+MAX_MAGNITUDE = 10**15
+"""The largest magnitude a number given to fesinc may have: beyond it the float solvers
+lose every digit that matters (and beyond 1.8e308 they overflow), so it is refused."""
+
+
 def to_fraction(value: object, where: str = "value") -> Fraction:
-    """Convert a number-like to an exact ``Fraction``, rejecting NaN, infinities and bools."""
+    """Convert a number-like to an exact ``Fraction``, rejecting NaN, infinities, bools and
+    magnitudes above :data:`MAX_MAGNITUDE`."""
+    x = _to_fraction(value, where)
+    if abs(x) > MAX_MAGNITUDE:
+        raise ModelError(f"{_short(value)} is too large: numbers must lie within ±1e15",
+                         where=where)
+    return x
+
+
+def _short(value: object) -> str:
+    """A readable name for a too-large number: as typed when short, else its magnitude."""
+    text = value if isinstance(value, str) else str(value)
+    if len(text) <= 24:
+        return text
+    if isinstance(value, Fraction | int):
+        digits = len(str(abs(int(value))))
+        return f"{'-' if value < 0 else ''}a number of about 1e{digits - 1}"
+    return f"{text[:12]}… ({len(text)} characters)"
+
+
+def _to_fraction(value: object, where: str) -> Fraction:
     if isinstance(value, bool):
         raise ModelError(f"expected a number, got {value!r}", where=where)
     if isinstance(value, Fraction):
