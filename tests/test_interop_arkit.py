@@ -106,6 +106,8 @@ _BAD = [
     ("non-numeric value", _csv(_H, [["00:00:00:00.0", "1", "x"]]), 2,
      "column JawOpen value 'x' is not a number"),
     ("nan value", _csv(_H, [["00:00:00:00.0", "1", "nan"]]), 2, "is not a number"),
+    ("value beyond any float", _csv(_H, [["00:00:00:00.0", "1", "1e400"]]), 2,
+     "column JawOpen value 1e400 is too large (numbers must lie within ±1e15)"),
     ("non-integer count", _csv(_H, [["00:00:00:00.0", "one", "0"]]), 2,
      "BlendShapeCount 'one' is not an integer"),
     ("timecode going back", _csv(_H, [["00:00:00:05.0", "1", "0"], ["00:00:00:05.9", "1", "0"]]),

@@ -243,6 +243,8 @@ _BAD = [
     ("non-numeric value", _file([(_GOOD[0], "0 1 x2")]), 3,
      "FAP 4 (lower_t_midlip) value 'x2' is not an integer"),
     ("fractional value", _file([(_GOOD[0], "0 1 2.5")]), 3, "'2.5' is not an integer"),
+    ("huge value", _file([(_GOOD[0], "0 1 " + "9" * 400)]), 3,
+     "FAP 4 (lower_t_midlip) value 99999999999999999999… is too large"),
     ("underscored value", _file([(_GOOD[0], "0 1 2_0")]), 3, "'2_0' is not an integer"),
     ("non-numeric frame", _file([(_GOOD[0], "a 1 2")]), 3, "frame number 'a'"),
     ("frame going back", _file([_GOOD, _frame(0, {3: 1, 4: 2})]), 5, "does not follow"),

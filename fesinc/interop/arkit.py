@@ -31,6 +31,7 @@ from pathlib import Path
 
 from fesinc.errors import FormatError
 from fesinc.interop.recording import Recording, Sample, Track
+from fesinc.model.numbers import MAX_MAGNITUDE
 
 #: The 52 ARKit blendshapes (ARFaceAnchor.BlendShapeLocation), in Live Link Face's order.
 BLENDSHAPES: tuple[str, ...] = (
@@ -128,10 +129,14 @@ def parse_arkit(text: str, source: str = "<string>", name: str = "",
         for k, _pname in channels:
             cell = row[k].strip()
             try:
-                out.append(Fraction(cell))
+                x = Fraction(cell)
             except (ValueError, ZeroDivisionError):
                 raise _fail(source, line, f"column {cols[k]} value {cell!r} is not a "
                                           "number") from None
+            if abs(x) > MAX_MAGNITUDE:  # a weight range is widened to the recording, not this
+                raise _fail(source, line, f"column {cols[k]} value {cell} is too large "
+                                          "(numbers must lie within ±1e15)")
+            out.append(x)
         values.append(out)
     if not values:
         raise _fail(source, hline, "no data rows after the header")
@@ -148,11 +153,10 @@ def parse_arkit(text: str, source: str = "<string>", name: str = "",
         frames.append(f)
     first = frames[0]
     tracks: list[Track] = []
-    rotations = set(ROTATIONS)
     for col, (_k, pname) in enumerate(channels):
         run: tuple[Sample, ...] = tuple((f - first, vals[col])
                                         for f, vals in zip(frames, values, strict=True))
-        lo, hi = (Fraction(-1), Fraction(1)) if pname in rotations else (Fraction(0), Fraction(1))
+        lo, hi = _range(pname)
         tracks.append(Track(name=pname, lo=lo, hi=hi, runs=(run,)))
     notes = []
     if fps is None:
@@ -170,3 +174,8 @@ def _infer_fps(stamps: list[tuple[int, tuple[int, int, int, int]]]) -> int:
     if len(seconds) < 2:  # no wrap seen: cannot tell
         return max(DEFAULT_FPS, next((r for r in USUAL_RATES if r > top), top + 1))
     return next((r for r in USUAL_RATES if r > top), top + 1)
+
+
+def _range(pname: str) -> tuple[Fraction, Fraction]:
+    """Blendshape weights lie in 0..1; head and eye rotations in -1..1."""
+    return (Fraction(-1), Fraction(1)) if pname in ROTATIONS else (Fraction(0), Fraction(1))

@@ -42,7 +42,7 @@ from fesinc.interop.recording import Recording, Sample, Track
 from fesinc.io.atomic import atomic_write
 from fesinc.model.animation import Model
 from fesinc.model.curve import frame_times, sample_parameter
-from fesinc.model.numbers import fraction_text, to_fraction
+from fesinc.model.numbers import MAX_MAGNITUDE, fraction_text, to_fraction
 
 
 @dataclass(frozen=True, slots=True)
@@ -129,7 +129,11 @@ _INTEGER = re.compile(r"^[-+]?[0-9]+$")
 def _int(token: str, fail: _LineErrors, what: str) -> int:
     if not _INTEGER.match(token):  # int() would also take "1_000" and other digits
         raise fail(f"{what} {token!r} is not an integer")
-    return int(token)
+    value = int(token)
+    if abs(value) > MAX_MAGNITUDE:
+        raise fail(f"{what} {token[:20]}{'…' if len(token) > 20 else ''} is too large "
+                   "(numbers must lie within ±1e15)")
+    return value
 
 
 class _LineErrors:
