@@ -222,3 +222,16 @@ def test_khronos_validator_finds_no_issue(tmp_path: Path, suffix: str) -> None:
         assert (issues["numErrors"], issues["numWarnings"]) == (0, 0), issues["messages"]
         if name != "into-user":  # that one keeps the test face's unused image and accessors
             assert issues["numInfos"] == 0, issues["messages"]
+
+
+def test_library_writers_write_what_the_cli_writes(tmp_path: Path) -> None:
+    from fesinc.interop.export_csv import write_csv
+    from fesinc.interop.fap import fap_text, write_fap
+
+    model, _ = to_model(read_fap(DATA / "fap-xface" / "joy.fap"), "0")
+    write_fap(model, tmp_path / "joy.fap")
+    write_csv(model, tmp_path / "joy.csv", Fraction(10))
+    assert (tmp_path / "joy.fap").read_text() == fap_text(model)
+    assert (tmp_path / "joy.csv").read_text() == csv_text(model, Fraction(10))
+    again, _ = to_model(read_fap(tmp_path / "joy.fap"), "0")
+    assert again.control_points == model.control_points
