@@ -98,6 +98,9 @@ def blink_parts(prefix: str, at: float) -> tuple[list, list]:
         {"id": f"{p}open", "type": "relative_duration", "span": [f"{p}l2", f"{p}l3"],
          "relative_to": [f"{p}l0", f"{p}l1"], "in": [1.5, 3]},
         {"id": f"{p}full", "type": "value_range", "cp": f"{p}l1", "in": [0.9, 1]},
+        {"id": f"{p}held", "type": "value_range", "cp": f"{p}l2", "in": [0.9, 1]},
+        {"id": f"{p}open0", "type": "value_range", "cp": f"{p}l0", "in": [0, 0.1]},
+        {"id": f"{p}open3", "type": "value_range", "cp": f"{p}l3", "in": [0, 0.1]},
         {"id": f"{p}both", "type": "linear", "terms": {f"{p}l1.t": 1, f"{p}r1.t": -1},
          "in": [0, 0]},
     ]
@@ -212,7 +215,12 @@ def main() -> None:
     scene = scene.with_assignment({k: Fraction(v) for k, v in smaller.items()})
     ends = neutral_ends(params, [{"parameter": c.parameter, "t": c.t}
                                  for c in scene.control_points], duration)
-    cross = [{"id": "greet", "type": "duration", "from": "s1_ly1", "to": "r1_l0", "in": [1, 3]},
+    # the face rests at the start and the end of the scene
+    rests = [{"id": f"{e['id']}_rest", "type": "value_range", "cp": e["id"],
+              "in": [e["v"] - 0.05, e["v"] + 0.05]}
+             for e in ends]
+    cross = [*rests,
+             {"id": "greet", "type": "duration", "from": "s1_ly1", "to": "r1_l0", "in": [1, 3]},
              {"id": "blink_after_smile", "type": "duration", "from": "s2_ly1", "to": "b2_l0",
               "in": [0, 1]}]
     scene = replace(
