@@ -24,8 +24,9 @@ from fesinc.model.animation import BlockInstance, Model
 from fesinc.model.constraints import split_variable
 from fesinc.model.numbers import NumberLike, fraction_text, to_fraction
 
-LIBRARY = Path(__file__).resolve().parent.parent / "examples" / "blocks"
-"""The shipped block library (``examples/blocks/*.json``)."""
+LIBRARY = Path(__file__).resolve().parent / "data" / "blocks"
+"""The shipped block library: package data, so an installed fesinc has it too
+(``examples/blocks`` in the repository is a link to it)."""
 
 
 def load_block(path: str | os.PathLike[str]) -> Model:

@@ -140,3 +140,13 @@ def test_remove_instance_takes_its_points_and_constraints() -> None:
     assert "blink_after_smile" not in out.constraint  # named b2_l0: cascaded
     with pytest.raises(ModelError, match="blink_after_smile"):
         remove_instance(scene, "b2")
+
+
+def test_the_library_is_package_data_so_installs_have_it() -> None:
+    from pathlib import Path
+
+    import fesinc
+    from fesinc.blocks import LIBRARY, library
+
+    assert LIBRARY.is_relative_to(Path(fesinc.__file__).parent)
+    assert {"smile", "blink", "brow_raise"} <= set(library())

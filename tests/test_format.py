@@ -31,7 +31,7 @@ from fesinc.model import (
 
 from .conftest import EXAMPLES
 
-ALL_EXAMPLES = sorted(EXAMPLES.rglob("*.json"))
+ALL_EXAMPLES = sorted(EXAMPLES.glob("*.json")) + sorted((EXAMPLES / "blocks").glob("*.json"))
 
 README_EXAMPLE = """{
   "fesinc": 1,
@@ -62,7 +62,7 @@ README_EXAMPLE = """{
 }"""
 
 
-@pytest.mark.parametrize("path", ALL_EXAMPLES, ids=lambda p: p.name)
+@pytest.mark.parametrize("path", ALL_EXAMPLES, ids=lambda p: str(p.relative_to(EXAMPLES)))
 def test_examples_round_trip_exactly(path: Path, tmp_path: Path) -> None:
     model = load(path)
     out = tmp_path / "copy.json"
@@ -72,7 +72,7 @@ def test_examples_round_trip_exactly(path: Path, tmp_path: Path) -> None:
     assert dumps(again) == out.read_text()
 
 
-@pytest.mark.parametrize("path", ALL_EXAMPLES, ids=lambda p: p.name)
+@pytest.mark.parametrize("path", ALL_EXAMPLES, ids=lambda p: str(p.relative_to(EXAMPLES)))
 def test_examples_validate_against_schema(path: Path) -> None:
     jsonschema.Draft202012Validator.check_schema(schema())
     jsonschema.validate(json.loads(path.read_text()), schema())

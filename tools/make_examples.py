@@ -192,7 +192,7 @@ def main() -> None:
              "frozen": [], "strategy": {"order": "time_first", "value": "closest", "seed": 0}}
     (ROOT / "examples" / "smile.json").write_text(check(smile, "smile.json"))
 
-    folder = ROOT / "examples" / "blocks"
+    folder = ROOT / "fesinc" / "data" / "blocks"  # examples/blocks links here
     folder.mkdir(exist_ok=True)
     blocks = {}
     for stem, (name, parts, params) in BLOCKS.items():
