@@ -107,6 +107,14 @@ def test_constraint_without_id_gets_stable_readable_id() -> None:
     assert loads(text) == m  # stable: the same file gives the same ids
 
 
+def test_a_generated_id_avoids_control_point_ids() -> None:
+    text = (README_EXAMPLE.replace('{"id": "c3", ', "{")
+            .replace('"id": "ry3"', '"id": "duration_ly1_ly2"').replace('"ry3.t"', '"ly3.t"'))
+    m = loads(text)
+    assert m.constraints[2].id == "duration_ly1_ly2_2"
+    assert loads(dumps(m)) == m
+
+
 # --- random models ------------------------------------------------------------------------------
 
 decimals = st.integers(-400, 400).map(lambda k: F(k, 100))

@@ -265,7 +265,8 @@ def _parse_model(r: _Reader, doc: Any, path: str, embedded: bool = False) -> Mod
         p = f"{path}.constraints[{k}]"
         fields, cls = _parse_constraint(r, node, p, cp_param.get)
         parsed.append((p, fields, cls))
-    taken = {f["id"] for _, f, _ in parsed if "id" in f}
+    # a generated id avoids the CP ids too (the model refuses a constraint named like a CP)
+    taken = {f["id"] for _, f, _ in parsed if "id" in f} | {c.id for c in cps}
     constraints: list[Constraint] = []
     for p, fields, cls in parsed:
         if "id" not in fields:
@@ -390,7 +391,6 @@ def load(path: str | os.PathLike[str]) -> Model:
     return loads(text, name)
 
 
-
 def constraint_from_json(obj: Any, model: Model, source: str = "<constraint>") -> Constraint:
     """One constraint from its JSON object (as written in a file, or built in Python:
     floats are read the way they print), for ``model``.
@@ -427,6 +427,7 @@ def generated_constraint_id(c: Constraint, taken: set[str]) -> str:
     """The id a file would give ``c`` if it had none (``duration_ly1_ly2``), not in ``taken``."""
     keys = ("cp", "from_cp", "to_cp", "span", "relative_to", "terms")
     return _generated_id(type(c), {k: getattr(c, k) for k in keys if hasattr(c, k)}, taken)
+
 
 # --- writing ---------------------------------------------------------------------------------
 
