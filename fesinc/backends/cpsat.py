@@ -150,6 +150,15 @@ class CpSatBackend:
         return Domains(Status.FEASIBLE, self.name, DomainKind.LATTICE, bounds, grid=grid)
 
 
+def _add_row(m: Any, xs: Sequence[Any] | Mapping[int, Any], row: IntRow) -> Any:
+    """``row`` as a CP-SAT linear constraint over ``xs`` (an infinite end as +-2**62)."""
+    from ortools.sat.python import cp_model
+
+    expr = cp_model.LinearExpr.weighted_sum([xs[i] for i in row.cols], list(row.coefs))
+    return m.add_linear_constraint(expr, -(2**62) if row.lo is None else row.lo,
+                                   2**62 if row.hi is None else row.hi)
+
+
 class _Lattice:
     """One system with fixings on the grid: scaled rows, integer boxes and CP-SAT solves."""
 
@@ -167,18 +176,14 @@ class _Lattice:
 
     # --- models ----------------------------------------------------------------------------
 
-    def _model(self, box: tuple[list[int], list[int]] | None = None) -> tuple[Any, list[Any]]:
+    def _model(self) -> tuple[Any, list[Any]]:
         from ortools.sat.python import cp_model
 
-        lo, hi = box if box is not None else (self.lo, self.hi)
         m = cp_model.CpModel()
-        xs = [m.new_int_var(lo[i], hi[i], f"x{i}") for i in range(self.n)]
+        xs = [m.new_int_var(self.lo[i], self.hi[i], f"x{i}") for i in range(self.n)]
         for row in self.rows:
-            if len(row.cols) < 2:
-                continue
-            expr = cp_model.LinearExpr.weighted_sum([xs[i] for i in row.cols], list(row.coefs))
-            m.add_linear_constraint(expr, -(2**62) if row.lo is None else row.lo,
-                                    2**62 if row.hi is None else row.hi)
+            if len(row.cols) >= 2:  # one-term rows are the variables' bounds already
+                _add_row(m, xs, row)
         if self.hint is not None:
             for x, v in zip(xs, self.hint, strict=True):
                 m.add_hint(x, v)
@@ -196,12 +201,12 @@ class _Lattice:
         from ortools.sat.python import cp_model
 
         status = solver.solve(m)
-        self.last_status = solver.status_name(status)
         if status == cp_model.OPTIMAL or status == cp_model.FEASIBLE:
             return "optimal" if status == cp_model.OPTIMAL else "feasible"
         if status == cp_model.INFEASIBLE:
             return "infeasible"
-        raise BackendFailedError(f"backend 'cpsat': CP-SAT stopped with {self.last_status} "
+        name = solver.status_name(status)
+        raise BackendFailedError(f"backend 'cpsat': CP-SAT stopped with {name} "
                                  f"(max_time={self.backend.max_time} s); try the 'lp' backend")
 
     def _lp_hint(self) -> None:
@@ -294,9 +299,7 @@ class _Lattice:
         m = cp_model.CpModel()
         xs = {i: m.new_int_var(olo[i], ohi[i], f"x{i}") for i in cols}
         for row in rows:
-            expr = cp_model.LinearExpr.weighted_sum([xs[i] for i in row.cols], list(row.coefs))
-            m.add_linear_constraint(expr, -(2**62) if row.lo is None else row.lo,
-                                    2**62 if row.hi is None else row.hi)
+            _add_row(m, xs, row)
         solver = self._solver()
         # the boxes are the exact projections already: presolve costs more than it saves
         solver.parameters.cp_model_presolve = False
@@ -350,10 +353,7 @@ class _Lattice:
         xs = [m.new_int_var(-BIG, BIG, f"x{i}") for i in range(self.n)]
         lit = {o: m.new_bool_var(o) for o in origins}
         for row in self.rows:
-            expr = cp_model.LinearExpr.weighted_sum([xs[i] for i in row.cols], list(row.coefs))
-            m.add_linear_constraint(expr, -(2**62) if row.lo is None else row.lo,
-                                    2**62 if row.hi is None else row.hi,
-                                    ).only_enforce_if(lit[row.origin])
+            _add_row(m, xs, row).only_enforce_if(lit[row.origin])
         solver = self._solver()
         # enforced rows join the LP relaxation only at level 2; without it, refuting a
         # subset creeps through the wide boxes one grid unit at a time
