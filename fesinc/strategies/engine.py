@@ -129,9 +129,9 @@ def exact_backends(system: LinearSystem) -> list[str]:
     """Available backends whose domains are exact (or lattice) on ``system``."""
     from fesinc.backends import registry
 
+    accepting = set(registry.accepting(system))
     return [r.name for r in registry.registrations()
-            if r.name in registry.accepting(system)
-            and r.capabilities.kind_for(system) is not DomainKind.OUTER]
+            if r.name in accepting and r.capabilities.kind_for(system) is not DomainKind.OUTER]
 
 
 class _Run:
@@ -443,8 +443,7 @@ class _Run:
             lo, hi = self.D[i]
             needs = choice.needs(lo, hi, prev)
             if all(ilo - tol <= x <= ihi + tol for x in needs):
-                return (max(lo, ilo) if lo < ilo else lo,
-                        min(hi, ihi) if hi > ihi else hi), radius
+                return (max(lo, ilo), min(hi, ihi)), radius
         return self.component_domains(i), None
 
     def _ends(self, d: Domains, name: str, i: int) -> Bounds:
