@@ -171,9 +171,10 @@ def parse_arkit(text: str, source: str = "<string>", name: str = "",
 def _infer_fps(stamps: list[tuple[int, tuple[int, int, int, int]]]) -> int:
     seconds = {(h, m, s) for _, (h, m, s, _ff) in stamps}
     top = max(ff for _, (_h, _m, _s, ff) in stamps)
+    rate = next((r for r in USUAL_RATES if r > top), top + 1)
     if len(seconds) < 2:  # no wrap seen: cannot tell
-        return max(DEFAULT_FPS, next((r for r in USUAL_RATES if r > top), top + 1))
-    return next((r for r in USUAL_RATES if r > top), top + 1)
+        return max(DEFAULT_FPS, rate)
+    return rate
 
 
 def _range(pname: str) -> tuple[Fraction, Fraction]:

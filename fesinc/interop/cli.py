@@ -129,7 +129,7 @@ def register(app: typer.Typer) -> None:
         Each channel gets the fewest control points (on recorded frames) whose curve stays
         within the tolerance of every sample; the report gives CPs and the error reached.
         """
-        from fesinc.interop import Tolerance, read_recording, to_model
+        from fesinc.interop import Tolerance, import_recording
         from fesinc.io import dumps
 
         if fmt is not None:
@@ -140,7 +140,7 @@ def register(app: typer.Typer) -> None:
         if fps is not None and fps <= 0:
             raise FormatError(f"must be positive, got {fps}", path="--fps")
         with progress(f"fitting {file}", quiet=as_json):
-            model, report = to_model(read_recording(file, fmt, fps), tol)
+            model, report = import_recording(file, tol, fmt, fps)
         if out is not None:
             write_output(out, dumps(model))
         if as_json:

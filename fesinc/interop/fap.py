@@ -203,8 +203,8 @@ def parse_fap(text: str, source: str = "<string>", name: str = "") -> Recording:
                 width = len(tokens)
             elif len(tokens) != width:
                 raise fail(f"mask has {len(tokens)} flags but this file's masks have {width}")
-            if any(t not in ("0", "1") for t in tokens):
-                bad = next(t for t in tokens if t not in ("0", "1"))
+            bad = next((t for t in tokens if t not in ("0", "1")), None)
+            if bad is not None:
                 raise fail(f"mask flag {bad!r} is not 0 or 1")
             flags = [int(t) for t in tokens]
             if width == 69:
