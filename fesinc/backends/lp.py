@@ -55,7 +55,7 @@ from fesinc.backends.base import (
 )
 from fesinc.backends.registry import register
 from fesinc.errors import BackendFailedError
-from fesinc.model.linear import LinearSystem
+from fesinc.model.linear import LinearSystem, evaluate
 from fesinc.model.numbers import simplest_near
 
 TOLERANCE = Fraction(1, 10**9)
@@ -301,18 +301,21 @@ class _Model:
         seed_at: list[int] = []
         offset = 0
         nnz = 0
+
+        def touching(hood: Ints) -> Ints:  # the rows with a column in ``hood``
+            return np.unique(np.concatenate([rows_of[vstart[v]:vstart[v + 1]]
+                                             for v in hood.tolist()]))
+
         for seed in seeds.tolist():
             hood = np.array([seed], dtype=np.int64)
             for _ in range(hops):
-                rows = np.unique(np.concatenate([rows_of[vstart[v]:vstart[v + 1]]
-                                                 for v in hood.tolist()]))
+                rows = touching(hood)
                 if len(rows) == 0:
                     break
                 ip, ix, _ = _highs.take_rows(self.ptr, self.idx, self.coef, rows)
                 hood = np.union1d(hood, ix)
             inside[hood] = True
-            rows = np.unique(np.concatenate([rows_of[vstart[v]:vstart[v + 1]]
-                                             for v in hood.tolist()]))
+            rows = touching(hood)
             ip, ix, d = _highs.take_rows(self.ptr, self.idx, self.coef, rows)
             full = np.minimum.reduceat(inside[ix], ip[:-1]) if len(rows) else np.zeros(0, bool)
             keep = rows[full.astype(bool)]
@@ -475,12 +478,10 @@ def exact_witness(system: LinearSystem, fixed: Mapping[str, Fraction], x: Floats
     try:
         return certify(full, point, backend=backend, tolerance=TOLERANCE)
     except BackendFailedError:
-        pass
-    snapped = rationalize(point, TOLERANCE)
-    repaired = _repair(full, snapped)
-    if repaired is not None:
+        repaired = _repair(full, rationalize(point, TOLERANCE))
+        if repaired is None:
+            raise  # certify's error, naming the rows
         return repaired
-    return certify(full, point, backend=backend, tolerance=TOLERANCE)  # raises, naming rows
 
 
 def _repair(system: LinearSystem, snapped: dict[str, Fraction]) -> dict[str, Fraction] | None:
@@ -490,8 +491,6 @@ def _repair(system: LinearSystem, snapped: dict[str, Fraction]) -> dict[str, Fra
     too large for the tolerance), solving those tight rows in rationals for the
     variables they involve, with the other variables kept, recovers it.
     """
-    from fesinc.model.linear import evaluate
-
     x = [snapped[name] for name in system.variables]
     tight: list[tuple[dict[int, Fraction], Fraction]] = []
     for row in system.rows:
