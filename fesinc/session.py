@@ -87,10 +87,8 @@ class Session:
         self._path = Path(path) if path is not None else None
         self._undo: list[tuple[str, _State]] = []
         self._redo: list[tuple[str, _State]] = []
-        d = self._consistent(model, b, "opening the model")
-        solved = resolve(model, model.strategy, b, domains=d).model
-        self._state = _State(solved, b, d)
-        self._saved: _State | None = self._state if solved is model else None
+        self._state = self._solved(model, b, "opening the model")
+        self._saved: _State | None = self._state if self._state.model is model else None
 
     @classmethod
     def load(cls, path: str | os.PathLike[str], backend: str | Backend | None = None) -> Session:
@@ -180,14 +178,17 @@ class Session:
                     return tuple(explained.conflict)
         return ()
 
-    def _apply(self, label: str, model: Model, *, backend: Backend | None = None) -> Model:
+    def _solved(self, model: Model, backend: Backend, what: str) -> _State:
+        """``model`` checked, with its domains, re-solved by its strategy."""
+        d = self._consistent(model, backend, what)
+        return _State(resolve(model, model.strategy, backend, domains=d).model, backend, d)
+
+    def _apply(self, label: str, model: Model) -> Model:
         """Check, compute domains, re-solve and commit ``model``; returns the committed
         model. Nothing changes when any step raises."""
-        b = backend or self._state.backend
-        d = self._consistent(model, b, label)
-        solved = resolve(model, model.strategy, b, domains=d).model
-        self._commit(label, _State(solved, b, d))
-        return solved
+        state = self._solved(model, self._state.backend, label)
+        self._commit(label, state)
+        return state.model
 
     def _commit(self, label: str, state: _State) -> None:
         self._undo.append((label, self._state))
