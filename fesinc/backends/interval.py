@@ -236,9 +236,10 @@ def _lower_graph(system: LinearSystem) -> _Graph:
             if (row.lo is not None and row.lo > 0) or (row.hi is not None and row.hi < 0):
                 empty.append(row.origin)
             continue
-        if len(terms) == 1:
+        shape = row.shape
+        if shape is Shape.BOUND:
             (i, c), j = terms[0], n  # c*x_i in [lo, hi]: x_i - x_zero in [lo/c, hi/c]
-        elif len(terms) == 2 and terms[0][1] == -terms[1][1]:
+        elif shape is Shape.DIFFERENCE:
             (i, c), (j, _) = terms
         else:
             continue
