@@ -36,7 +36,7 @@ from fesinc.backends.base import (
 )
 from fesinc.backends.registry import register
 from fesinc.errors import BackendFailedError
-from fesinc.model.linear import LinearSystem, Row, Violation, evaluate
+from fesinc.model.linear import LinearSystem, Row, Shape, Violation, evaluate
 
 __all__ = ["ExactBackend", "Simplex", "check", "irreducible_conflict", "is_feasible"]
 
@@ -113,13 +113,11 @@ class Simplex:
         for v, terms in self.rows.items():
             beta[v] = sum((c * beta[j] for j, c in terms.items()), ZERO)
         self.beta = beta
-        self.pivots = 0
 
     # --- tableau operations ---------------------------------------------------------------
 
     def _pivot(self, b: int, j: int) -> None:
         """Basic ``b`` leaves, non-basic ``j`` enters (assignment unchanged)."""
-        self.pivots += 1
         row = self.rows.pop(b)
         a = row.pop(j)
         for k in row:
@@ -289,8 +287,7 @@ def _equal_classes(system: LinearSystem) -> dict[int, tuple[int, ...]]:
     every member sits at its own optimum) closes the whole class.
     """
     links = ((row.terms[0][0], row.terms[1][0]) for row in system.rows
-             if row.lo is not None and row.lo == row.hi and len(row.terms) == 2
-             and row.terms[0][1] == -row.terms[1][1])
+             if row.shape is Shape.DIFFERENCE and row.lo is not None and row.lo == row.hi)
     return {i: tuple(g) for g in _groups(len(system.variables), links) if len(g) > 1
             for i in g}
 
