@@ -233,18 +233,20 @@ def generate_scene(n_cps: int, *, seed: int = 0, freezes: bool = True) -> Model:
         for name in CHANNELS:
             lo = _f(0) if "eyelid" in name else _f(-1)
             params.append(Parameter(name=f"c{c}_{name}", lo=lo, hi=_f(1), neutral=_f(0)))
-    used = {par for par, _, _ in b.cps.values()}
+    times_of: dict[str, list[Fraction]] = {}  # the expressions' CP times per parameter
+    for pn, t, _ in b.cps.values():
+        times_of.setdefault(pn, []).append(t)
     for par in params:
-        if par.name not in used:
+        times = times_of.get(par.name)
+        if times is None:
             continue
-        times = [t for pn, t, _ in b.cps.values() if pn == par.name]
         for cid, t, ok in ((f"{par.name}_in", _f(0), min(times) > 0),
                            (f"{par.name}_out", duration, max(times) < duration)):
             if ok and len(b.cps) < n_cps:
                 b.cp(cid, par.name, t, par.neutral)
     model = Model(
         name=f"generated scene ({len(b.cps)} CPs, seed {seed})", duration=duration,
-        fps=_f(25), min_gap=_f("0.04"), parameters=tuple(p for p in params if p.name in used),
+        fps=_f(25), min_gap=_f("0.04"), parameters=tuple(p for p in params if p.name in times_of),
         control_points=tuple(ControlPoint(id=cid, parameter=par, t=t, v=v)
                              for cid, (par, t, v) in b.cps.items()),
         constraints=tuple(b.constraints), frozen=tuple(b.frozen))

@@ -98,12 +98,11 @@ def small_models(draw: st.DrawFn, *, max_cps: int = 4, max_constraints: int = 4,
     by_id = {c.id: c for c in cps}
     ids = list(by_id)
     mode = consistent if consistent is not None else draw(st.booleans())
+    difference_only = types is not None and set(kinds) <= set(DIFFERENCE_TYPES) | {"linear"}
     constraints: list[Constraint] = []
     for k in range(draw(st.integers(0, max_constraints))):
         kind = draw(st.sampled_from(kinds))
-        made = _constraint(draw, f"k{k}", kind, ids, by_id, min_gap, mode,
-                           difference_only=types is not None
-                           and set(kinds) <= set(DIFFERENCE_TYPES) | {"linear"})
+        made = _constraint(draw, f"k{k}", kind, ids, by_id, min_gap, mode, difference_only)
         if made is not None:
             constraints.append(made)
     frozen: list[str] = []
