@@ -276,18 +276,12 @@ def _lower_graph(system: LinearSystem) -> _Graph:
 def _lower_rows(system: LinearSystem) -> _Rows:
     import numpy as np
 
+    from fesinc.backends._highs import row_ids, take_rows
+
     csr = system.csr
-    lengths = np.diff(csr.indptr)
-    keep = np.flatnonzero(lengths >= 2)
-    # entries of kept rows, row by row
-    counts = lengths[keep]
-    starts_full = csr.indptr[keep]
-    offsets = np.repeat(starts_full - np.concatenate(([0], np.cumsum(counts)[:-1])), counts)
-    entry = np.arange(int(counts.sum()), dtype=np.int64) + offsets
-    row_of = np.repeat(np.arange(len(keep), dtype=np.int64), counts)
-    var = csr.indices[entry]
-    coef = csr.data[entry]
-    starts = np.concatenate(([0], np.cumsum(counts)[:-1])).astype(np.int64)
+    keep = np.flatnonzero(np.diff(csr.indptr) >= 2)
+    ptr, var, coef = take_rows(csr.indptr, csr.indices, csr.data, keep)  # kept rows' entries
+    starts, row_of = ptr[:-1], row_ids(ptr)
     perm = np.argsort(var, kind="stable")
     sorted_var = var[perm]
     var_ids, var_starts = np.unique(sorted_var, return_index=True)
