@@ -21,7 +21,7 @@ from pathlib import Path
 from fesinc.errors import FormatError, ModelError
 from fesinc.io.jsonformat import load
 from fesinc.model.animation import BlockInstance, Model
-from fesinc.model.constraints import split_variable
+from fesinc.model.constraints import split_freeze, split_variable
 from fesinc.model.numbers import NumberLike, fraction_text, to_fraction
 
 LIBRARY = Path(__file__).resolve().parent / "data" / "blocks"
@@ -102,11 +102,8 @@ def insert_block(model: Model, block: Model, at: NumberLike, prefix: str | None 
     cps = [replace(cp, id=cp_map[cp.id], t=cp.t + start) for cp in block.control_points]
     frozen = []
     for entry in block.frozen:
-        if "." in entry:
-            cp, coord = split_variable(entry)
-            frozen.append(f"{cp_map[cp]}.{coord}")
-        else:
-            frozen.append(cp_map[entry])
+        cp, coord = split_freeze(entry)
+        frozen.append(cp_map[cp] if coord is None else f"{cp_map[cp]}.{coord}")
     instance = BlockInstance(name=name, block=block.name, at=start,
                              control_points=tuple(c.id for c in cps),
                              constraints=tuple(c.id for c in cons))
@@ -171,7 +168,7 @@ def remove_cps(model: Model, cp_ids: tuple[str, ...] | list[str], *, cascade: bo
                          "first or pass cascade=True", where=what)
     drop.update(naming)
     frozen = tuple(e for e in model.frozen
-                   if (split_variable(e)[0] if "." in e else e) not in gone)
+                   if split_freeze(e)[0] not in gone)
     instances = []
     for inst in model.instances:
         if inst.name == instance:

@@ -30,7 +30,7 @@ from fesinc.blocks import insert_block as insert_block_into
 from fesinc.errors import FesincError, InconsistentError, ModelError
 from fesinc.io.jsonformat import generated_constraint_id, load, save
 from fesinc.model.animation import BlockInstance, ControlPoint, Model, Strategy, check_id
-from fesinc.model.constraints import Constraint, split_variable
+from fesinc.model.constraints import Constraint, split_freeze
 from fesinc.model.linear import LinearSystem
 from fesinc.model.numbers import NumberLike, to_fraction
 from fesinc.strategies import get_order, get_value, resolve
@@ -326,7 +326,7 @@ class Session:
         self._apply(label, replace(model, frozen=tuple(frozen)))
 
     def _entry(self, entry: str) -> tuple[str, str | None]:
-        cp, coord = split_variable(entry) if "." in entry else (entry, None)
+        cp, coord = split_freeze(entry)
         if cp not in self._state.model.cp:
             raise ModelError(f"no control point '{cp}'", where=entry)
         return cp, coord

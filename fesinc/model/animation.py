@@ -17,7 +17,7 @@ from fractions import Fraction
 from functools import cached_property
 
 from fesinc.errors import ModelError
-from fesinc.model.constraints import Constraint, split_variable
+from fesinc.model.constraints import Constraint, split_freeze, split_variable
 from fesinc.model.linear import LinearSystem, Row, Source
 from fesinc.model.numbers import fraction_text
 
@@ -158,7 +158,7 @@ class Model:
                                      where=f"constraint '{c.id}'")
         for entry in self.frozen:
             try:
-                ref = split_variable(entry)[0] if "." in entry else entry
+                ref = split_freeze(entry)[0]
             except ModelError as exc:
                 raise ModelError(exc.reason, where=f"frozen '{entry}'") from None
             if ref not in ids:

@@ -31,6 +31,14 @@ def split_variable(name: str) -> tuple[str, str]:
     return cp, coord
 
 
+def split_freeze(entry: str) -> tuple[str, str | None]:
+    """A freeze entry: ``"ly1"`` -> ``("ly1", None)`` (both coordinates), ``"ly1.t"`` ->
+    ``("ly1", "t")``; raises ``ModelError`` for a malformed coordinate."""
+    if "." in entry:
+        return split_variable(entry)
+    return entry, None
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Constraint:
     """Base: an id and the interval ``in`` that some linear quantity must lie in."""
