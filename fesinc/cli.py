@@ -347,7 +347,7 @@ def _strategy(model: Model, order: str | None, value: str | None, seed: int | No
     try:
         replace(model, strategy=chosen)  # the model checks that the variables exist
     except ModelError as exc:
-        raise FormatError(str(exc).split(": ", 1)[-1], path="--order") from None
+        raise FormatError(exc.reason, path="--order") from None
     return chosen
 
 

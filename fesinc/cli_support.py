@@ -241,7 +241,7 @@ def parse_number(text: str, option: str) -> Fraction:
     try:
         return to_fraction(text.strip(), option)
     except ModelError as exc:
-        raise FormatError(str(exc).split(": ", 1)[-1], path=option) from None
+        raise FormatError(exc.reason, path=option) from None
 
 
 # --- output -------------------------------------------------------------------------------------
