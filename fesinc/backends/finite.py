@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 from fractions import Fraction
-from typing import Any, ClassVar
+from typing import Any, ClassVar, NoReturn
 
 from fesinc.backends._grid import (
     BIG,
@@ -159,7 +159,7 @@ class _Grid:
         self.box = (lo, hi)
         self.budget = self.checks_left = backend.max_checks
 
-    def _refuse(self, why: str) -> None:
+    def _refuse(self, why: str) -> NoReturn:
         others = [n for n in accepting(self.system) if n != "finite"]
         raise UnsupportedConstraintError(why, backend="finite",
                                          accepting=others)
