@@ -45,6 +45,7 @@ from starlette.routing import Mount, Route
 from starlette.staticfiles import StaticFiles
 from starlette.types import ASGIApp, Receive, Scope, Send
 
+from fesinc import blocks
 from fesinc.backends.base import refusal, requirements
 from fesinc.backends.registry import registrations
 from fesinc.errors import FesincError, InconsistentError
@@ -106,12 +107,6 @@ def _strategy_lists() -> tuple[list[str], list[str]]:
     from fesinc import strategies
 
     return list(strategies.orders()), list(strategies.values())
-
-
-def _block_library() -> dict[str, Path]:
-    from fesinc import blocks
-
-    return {name: Path(p) for name, p in blocks.library().items()}
 
 
 class Editor:
@@ -301,7 +296,7 @@ class Editor:
 
     def op_insert_block(self, body: dict[str, Any]) -> dict[str, Any]:
         name = self._string(body, "block")
-        library = _block_library()
+        library = blocks.library()
         if name not in library:
             raise FesincError(f"unknown block {name!r}; the library has: "
                               f"{', '.join(sorted(library)) or 'nothing'}")
@@ -480,7 +475,7 @@ class Editor:
             "orders": orders,
             "values": values,
             "backends": backends,
-            "blocks": sorted(_block_library()),
+            "blocks": sorted(blocks.library()),
             "instances": [{"name": i.name, "block": i.block, "at": float(i.at),
                            "cps": list(i.control_points)} for i in model.instances],
             "recovery": ({"time": self.offer_time, "cps": len(self.offer.control_points),
