@@ -284,12 +284,12 @@ def _print_domains(model: Model, file: Path, d: Domains) -> None:
             table.add_column(col, justify=justify)  # type: ignore[arg-type]
         for cp in cps:
             marks = [k for k in ("t", "v") if f"{cp.id}.{k}" in frozen]
-            cells = [escape(cp.id)]
+            cells = [cp.id]
             for k, value in (("t", cp.t), ("v", cp.v)):
                 lo, hi = d.bounds[f"{cp.id}.{k}"]
                 cells += [short(value), f"[{short(lo, infinite='-∞')}, {short(hi)}]"]
             cells.append(" ".join(marks))
-            table.add_row(*(escape(c) if i else c for i, c in enumerate(cells)))
+            table.add_row(*map(escape, cells))
         if not cps:
             table.add_row("(no control points)", "", "", "", "", "")
         con.print(table)
