@@ -120,7 +120,7 @@ class Editor:
         self.session = session
         self.lock = threading.Lock()
         self.version = 0
-        origin = Path(session.path) if session.path is not None else None
+        origin = session.path
         # "save as" stays in the folder of the file the editor was started on
         self.root = origin.resolve().parent if origin is not None else Path.cwd().resolve()
         self.restored = False  # a recovered animation not saved yet (unsaved even at undo start)
@@ -344,7 +344,7 @@ class Editor:
                                      outside_ok=bool(body.get("outside_ok")))
         if target.exists() and not body.get("overwrite"):
             raise FileExistsError(str(target))
-        old = Path(self.session.path) if self.session.path is not None else None
+        old = self.session.path
         self.session.save(target)
         self.restored = False
         if old is not None and old.resolve() != target:
@@ -440,7 +440,7 @@ class Editor:
         for var, (lo, hi) in dom.bounds.items():
             bounds[var] = [_num(lo), _num(hi), _text(lo), _text(hi)]
         strategy = model.strategy
-        path = Path(s.path) if s.path is not None else None
+        path = s.path
         return {
             "version": self.version,
             "file": path.name if path else model.name or "untitled",
