@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import itertools
 import re
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field, replace
 from fractions import Fraction
 from functools import cached_property
@@ -494,34 +494,95 @@ def compile_model(model: Model, *, freezes: bool = True) -> LinearSystem:
     """
     variables = model.variables
     index = {n: i for i, n in enumerate(variables)}
+    rows = list(_implicit_rows(model, index))
+    for con in model.constraints:
+        rows += _constraint_rows(con, index, model.gap)
+    for req in model.requirements:  # generated from the points the model has now
+        rows += _requirement_rows(req, index, model)
+    if freezes:
+        rows += _freeze_rows(model, index)
+    resolution = tuple((f"{c.id}.v", step) for c in model.control_points
+                       if (step := model.parameter[c.parameter].resolution) is not None)
+    return LinearSystem(variables, tuple(rows), resolution, 1 / model.fps)
+
+
+def recompile(model: Model, previous: Model) -> LinearSystem:
+    """``model``'s system, editing ``previous``'s compiled one in place when only
+    constraints and freezes differ: every unchanged constraint keeps its rows (the
+    same objects), only the changed ones are lowered — the same rows, in the same
+    order, as :func:`compile_model` (a session's edit then costs what it changes).
+
+    Parameters
+    ----------
+    model
+        The edited model.
+    previous
+        The model before the edit (its system is used only if already compiled).
+
+    Returns
+    -------
+    LinearSystem
+        Equal to ``compile_model(model)``.
+    """
+    old = previous.__dict__.get("system")
+    if old is None or "system" in model.__dict__ or not _same_frame(model, previous):
+        return model.system
+    index = old.index
+    by_origin: dict[str, list[Row]] = {}
+    implicit: list[Row] = []
+    for row in old.rows:
+        if row.source is Source.IMPLICIT:
+            implicit.append(row)
+        elif row.source is Source.CONSTRAINT:
+            by_origin.setdefault(row.origin, []).append(row)
+    before = {c.id: c for c in previous.constraints}
+    rows = implicit
+    for con in model.constraints:
+        same = before.get(con.id) == con and con.id in by_origin
+        rows += by_origin[con.id] if same else _constraint_rows(con, index, model.gap)
+    for req in model.requirements:
+        rows += by_origin.get(req.id, [])
+    rows += _freeze_rows(model, index)
+    return LinearSystem(old.variables, tuple(rows), old.resolution, old.frame)
+
+
+def _same_frame(model: Model, previous: Model) -> bool:
+    """Do the implicit and requirement rows of both models agree (same points, same
+    parameters, same timing and requirements)?"""
+    return (model.control_points == previous.control_points
+            and model.parameters == previous.parameters
+            and model.duration == previous.duration and model.gap == previous.gap
+            and model.fps == previous.fps and model.requirements == previous.requirements)
+
+
+def _implicit_rows(model: Model, index: Mapping[str, int]) -> Iterator[Row]:
     one = Fraction(1)
-    rows: list[Row] = []
     for c in model.control_points:
         p = model.parameter[c.parameter]
-        rows.append(Row(((index[f"{c.id}.t"], one),), Fraction(0), model.duration,
-                        f"time:{c.id}", Source.IMPLICIT))
-        rows.append(Row(((index[f"{c.id}.v"], one),), p.lo, p.hi, f"value:{c.id}",
-                        Source.IMPLICIT))
+        yield Row(((index[f"{c.id}.t"], one),), Fraction(0), model.duration,
+                  f"time:{c.id}", Source.IMPLICIT)
+        yield Row(((index[f"{c.id}.v"], one),), p.lo, p.hi, f"value:{c.id}", Source.IMPLICIT)
     gap = model.gap
     for cps in model.cps_by_parameter.values():
         for a, b in itertools.pairwise(cps):
             ia, ib = index[f"{a.id}.t"], index[f"{b.id}.t"]
             terms: tuple[tuple[int, Fraction], ...] = (
                 ((ia, -one), (ib, one)) if ia < ib else ((ib, one), (ia, -one)))
-            rows.append(Row(terms, gap, None, f"order:{a.id}<{b.id}", Source.IMPLICIT))
-    for con in model.constraints:
-        for spec in con.row_specs(gap):
-            terms = tuple(sorted((index[n], c) for n, c in spec.terms))
-            rows.append(Row(terms, spec.lo, spec.hi, con.id, Source.CONSTRAINT, con.TYPE))
-    for req in model.requirements:  # generated from the points the model has now
-        for spec in req.row_specs(model):
-            terms = tuple(sorted((index[n], c) for n, c in spec.terms))
-            rows.append(Row(terms, spec.lo, spec.hi, req.id, Source.CONSTRAINT, req.TYPE))
-    if freezes:
-        values = model.assignment()
-        for name in sorted(model.frozen_variables, key=index.__getitem__):
-            rows.append(Row(((index[name], one),), values[name], values[name], f"frozen:{name}",
-                            Source.FROZEN))
-    resolution = tuple((f"{c.id}.v", step) for c in model.control_points
-                       if (step := model.parameter[c.parameter].resolution) is not None)
-    return LinearSystem(variables, tuple(rows), resolution, 1 / model.fps)
+            yield Row(terms, gap, None, f"order:{a.id}<{b.id}", Source.IMPLICIT)
+
+
+def _constraint_rows(con: Constraint, index: Mapping[str, int], gap: Fraction) -> list[Row]:
+    return [Row(tuple(sorted((index[n], c) for n, c in spec.terms)), spec.lo, spec.hi, con.id,
+                Source.CONSTRAINT, con.TYPE) for spec in con.row_specs(gap)]
+
+
+def _requirement_rows(req: Requirement, index: Mapping[str, int], model: Model) -> list[Row]:
+    return [Row(tuple(sorted((index[n], c) for n, c in spec.terms)), spec.lo, spec.hi, req.id,
+                Source.CONSTRAINT, req.TYPE) for spec in req.row_specs(model)]
+
+
+def _freeze_rows(model: Model, index: Mapping[str, int]) -> list[Row]:
+    values = model.assignment()
+    one = Fraction(1)
+    return [Row(((index[name], one),), values[name], values[name], f"frozen:{name}",
+                Source.FROZEN) for name in sorted(model.frozen_variables, key=index.__getitem__)]
