@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from fesinc.backends._lowering import tighten_by_rows
 from fesinc.errors import BackendFailedError
 from fesinc.model.linear import LinearSystem
 
@@ -65,15 +66,7 @@ def lower(system: LinearSystem, fixed: Mapping[str, Fraction]) -> Lowered:
     lengths = np.diff(csr.indptr)
     col_lo = np.full(n, -INF)
     col_hi = np.full(n, INF)
-    single = np.flatnonzero(lengths == 1)
-    if len(single):
-        at = csr.indptr[single]
-        cols, coef = csr.indices[at], csr.data[at]
-        lo, hi = csr.lo[single] / coef, csr.hi[single] / coef
-        neg = coef < 0
-        lo[neg], hi[neg] = hi[neg], lo[neg].copy()
-        np.maximum.at(col_lo, cols, lo)
-        np.minimum.at(col_hi, cols, hi)
+    tighten_by_rows(csr.indptr, csr.indices, csr.data, csr.lo, csr.hi, col_lo, col_hi)
     if fixed:
         index = system.index
         cols = np.fromiter((index[k] for k in fixed), dtype=np.int64, count=len(fixed))

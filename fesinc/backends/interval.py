@@ -26,12 +26,12 @@ propagate-and-fix dive otherwise; it answers ``UNKNOWN`` when the dive fails.
 from __future__ import annotations
 
 import math
-import weakref
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import TYPE_CHECKING, Any, ClassVar, overload
 
+from fesinc.backends._lowering import derived, row_bound
 from fesinc.backends.base import (
     NO_FIXED,
     Capabilities,
@@ -204,23 +204,10 @@ class _Lowering:
     rows: _Rows | None  # None: difference-only
 
 
-_CACHE: dict[int, tuple[weakref.ref[LinearSystem], _Lowering]] = {}
-
-
 def _lowering(system: LinearSystem) -> _Lowering:
     """The system lowered once; later calls (a strategy's many ``domains``) reuse it."""
-    key = id(system)
-    hit = _CACHE.get(key)
-    if hit is not None and hit[0]() is system:
-        return hit[1]
-    low = _Lowering(_lower_graph(system), None if system.is_difference_only
-                    else _lower_rows(system))
-
-    def forget(_ref: object, k: int = key) -> None:
-        _CACHE.pop(k, None)
-
-    _CACHE[key] = (weakref.ref(system, forget), low)
-    return low
+    return derived(system, "interval", lambda: _Lowering(
+        _lower_graph(system), None if system.is_difference_only else _lower_rows(system)))
 
 
 def _lcm_of_denominators(values: list[Fraction]) -> int:
@@ -255,16 +242,7 @@ def _lower_graph(system: LinearSystem) -> _Graph:
             (i, c), (j, _) = terms
         else:
             continue
-        lo, hi = row.lo, row.hi
-        if c == 1:
-            a, b = lo, hi
-        elif c == -1:
-            a, b = (None if hi is None else -hi), (None if lo is None else -lo)
-        else:
-            a = None if lo is None else lo / c
-            b = None if hi is None else hi / c
-            if c < 0:
-                a, b = b, a
+        a, b = row_bound(c, row.lo, row.hi)
         # x_i - x_j in [a, b]:  x_i <= x_j + b (edge j->i), x_j <= x_i - a (edge i->j)
         if b is not None:
             src.append(j)

@@ -42,6 +42,7 @@ import numpy as np
 
 from fesinc.backends import _highs
 from fesinc.backends._highs import INF, Bools, Floats, Ints, Lowered
+from fesinc.backends._lowering import tighten_by_rows
 from fesinc.backends.base import (
     NO_FIXED,
     Availability,
@@ -205,16 +206,7 @@ def projections(low: Lowered, propagation_rounds: int = 40, witness_rounds: int 
 def _singles(ptr: Ints, idx: Ints, coef: Floats, rlo: Floats, rhi: Floats, lo: Floats,
              hi: Floats) -> bool:
     """Tighten ``lo``/``hi`` by every one-entry row; False when a column's bounds cross."""
-    one = np.flatnonzero(np.diff(ptr) == 1)
-    if len(one):
-        at = ptr[one]
-        cols, a = idx[at], coef[at]
-        with np.errstate(invalid="ignore"):
-            b_lo, b_hi = rlo[one] / a, rhi[one] / a
-        neg = a < 0
-        b_lo[neg], b_hi[neg] = b_hi[neg], b_lo[neg].copy()
-        np.maximum.at(lo, cols, b_lo)
-        np.minimum.at(hi, cols, b_hi)
+    tighten_by_rows(ptr, idx, coef, rlo, rhi, lo, hi)
     tol = _highs.FEASIBILITY_TOLERANCE * np.maximum(1.0, np.abs(np.where(np.isfinite(lo), lo,
                                                                          0.0)))
     if np.any(lo > hi + tol):
