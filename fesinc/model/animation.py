@@ -9,6 +9,7 @@ freezes that name unknown CPs.
 
 from __future__ import annotations
 
+import copy
 import itertools
 import re
 from collections.abc import Iterable, Iterator, Mapping
@@ -402,7 +403,8 @@ class Model:
         ``keep_system=True`` hands the compiled system on to the copy instead of
         compiling it again (about 30 ms at 1000 CPs): only valid when no frozen
         variable changes and every parameter keeps its CP order, which holds for any
-        assignment that satisfies the order rows (the strategy engine's results).
+        assignment that satisfies the order rows (the strategy engine's results). The
+        copy is then not validated again (only values of existing CPs change).
 
         Parameters
         ----------
@@ -424,15 +426,45 @@ class Model:
         """
         if not values:
             return self
+        if keep_system:
+            return self._moved(values)
         cps = []
         for c in self.control_points:
             t = values.get(f"{c.id}.t", c.t)
             v = values.get(f"{c.id}.v", c.v)
             cps.append(c if (t == c.t and v == c.v) else replace(c, t=t, v=v))
-        out = replace(self, control_points=tuple(cps))
-        if keep_system and "system" in self.__dict__:
-            out.__dict__["system"] = self.__dict__["system"]
+        return replace(self, control_points=tuple(cps))
+
+    def _moved(self, values: Mapping[str, Fraction]) -> Model:
+        """``with_assignment(values, keep_system=True)`` without validating again: only
+        values of existing CPs change and no CP order does, so the copy is valid as this
+        model is, and what depends on ids alone (the system included) carries over."""
+        position = self.cp_position
+        cps = list(self.control_points)
+        moved: dict[str, ControlPoint] = {}
+        for name, x in values.items():
+            cp_id, _, coord = name.rpartition(".")
+            k = position.get(cp_id)
+            if k is None or coord not in ("t", "v") or getattr(cps[k], coord) == x:
+                continue
+            c = cps[k]
+            cps[k] = moved[cp_id] = replace(c, t=x) if coord == "t" else replace(c, v=x)
+        out = copy.copy(self)
+        object.__setattr__(out, "control_points", tuple(cps))
+        cached = out.__dict__
+        if "cp" in cached:
+            cached["cp"] = {**cached["cp"], **moved}
+        if "cps_by_parameter" in cached:  # the order within a parameter is kept
+            by_parameter = dict(cached["cps_by_parameter"])
+            for p in {c.parameter for c in moved.values()}:
+                by_parameter[p] = tuple(moved.get(c.id, c) for c in by_parameter[p])
+            cached["cps_by_parameter"] = by_parameter
         return out
+
+    @cached_property
+    def cp_position(self) -> dict[str, int]:
+        """Each CP's index in ``control_points`` (kept by a move)."""
+        return {c.id: k for k, c in enumerate(self.control_points)}
 
     def with_constraints(self, constraints: Iterable[Constraint]) -> Model:
         """A copy with these constraints instead of the model's.

@@ -34,6 +34,7 @@ exactly with :func:`~fesinc.model.linear.evaluate` before it is returned.
 
 from __future__ import annotations
 
+import heapq
 import random
 import weakref
 from collections.abc import Callable, Iterable, Mapping
@@ -42,17 +43,18 @@ from fractions import Fraction
 from typing import NoReturn
 
 from fesinc.api import backend_for
+from fesinc.backends._lowering import derived, row_bound
 from fesinc.backends.base import Backend, DomainKind, Domains, Status
 from fesinc.errors import BackendFailedError, DeadEndError, InconsistentError
 from fesinc.model.animation import Model, Strategy
 from fesinc.model.linear import LinearSystem, Row, Source, evaluate
 from fesinc.model.numbers import fraction_text, simplest_between
-from fesinc.strategies.orders import variable_order
+from fesinc.strategies.orders import carry_order, order_keys
 from fesinc.strategies.registry import ValueChoice, get_order, get_value
 
 Bounds = tuple[Fraction, Fraction]
 RADII: tuple[int | None, ...] = (1, 2, 4, 8, 16, None)  # neighbourhood growth; None: all
-BOUNDER = "interval"  # the backend asked for outer bounds of neighbourhoods
+BOUNDER = "interval"  # the default outer bounder of neighbourhoods (bounds propagation)
 OUTER_RADIUS = 3  # neighbourhood of an outer backend's local domains
 SETTLE_ROUNDS = 4  # growth rounds of a group put back to its tentative values
 SETTLE_SIZE = 24  # and its largest size
@@ -86,10 +88,7 @@ class _Graph:
             if len(r.terms) != 1:
                 continue
             i, c = r.terms[0]
-            a = None if r.lo is None else r.lo / c
-            b = None if r.hi is None else r.hi / c
-            if c < 0:
-                a, b = b, a
+            a, b = row_bound(c, r.lo, r.hi)
             if a is not None and (lo[i] is None or a > lo[i]):  # type: ignore[operator]
                 lo[i] = a
             if b is not None and (hi[i] is None or b < hi[i]):  # type: ignore[operator]
@@ -99,28 +98,19 @@ class _Graph:
         self.start: tuple[Callable[[], object], list[Bounds]] | None = None
 
 
-_GRAPHS: list[tuple[weakref.ref[LinearSystem], _Graph]] = []
-
-
 def _graph(system: LinearSystem) -> _Graph:
-    for ref, g in _GRAPHS:
-        if ref() is system:
-            return g
-    g = _Graph(system)
-    _GRAPHS[:] = [(r, h) for r, h in _GRAPHS[-7:] if r() is not None]
-    _GRAPHS.append((weakref.ref(system), g))
-    return g
+    return derived(system, "engine", lambda: _Graph(system))
 
 
-def _bounder(backend: Backend) -> Backend:
-    """The backend for outer bounds of neighbourhoods: ``interval`` (bounds propagation,
-    the pre-filter DESIGN.md gives it) when registered and available, else ``backend``."""
+def _bounder(bounder: str | Backend | None, backend: Backend) -> Backend:
+    """The backend for outer bounds of neighbourhoods: ``bounder`` (a name or an instance)
+    when registered and available, else ``backend`` itself (any superset serves)."""
     from fesinc.backends import registry
 
-    if backend.name == BOUNDER:
-        return backend
+    if bounder is None or isinstance(bounder, Backend) or bounder == backend.name:
+        return bounder if isinstance(bounder, Backend) else backend
     try:
-        return registry.get(BOUNDER)
+        return registry.get(bounder)
     except (LookupError, ImportError):
         return backend
 
@@ -149,7 +139,7 @@ def exact_backends(system: LinearSystem) -> list[str]:
 class _Run:
     """One re-solve. Variables are numbered as in the model's system."""
 
-    def __init__(self, model: Model, strategy: Strategy, backend: Backend,
+    def __init__(self, model: Model, strategy: Strategy, backend: Backend, bounder: Backend,
                  pins: Mapping[str, Fraction], targets: Mapping[str, Fraction],
                  domains: Domains | None, suspects: Iterable[str] | None) -> None:
         self.model = model
@@ -164,13 +154,17 @@ class _Run:
         self.index = system.index
         self.tol = backend.capabilities.tolerance
         self.exact_kind = backend.capabilities.kind_for(system) is not DomainKind.OUTER
-        self.bounder = _bounder(backend)
-        prev = model.assignment()
-        self.prev = [prev[n] for n in self.names]
+        self.bounder = bounder
+        self.prev = [x for c in model.control_points for x in (c.t, c.v)]
         self.T = list(self.prev)
         self.assigned: dict[int, Fraction] = {}
         for name in model.frozen_variables:
-            self.assigned[self.index[name]] = prev[name]
+            i = self.index[name]
+            self.assigned[i] = self.prev[i]
+        # the walk placed every variable whose order key is below ``upto`` (None: none)
+        self.keys: list[tuple[object, ...]] = []
+        self.upto: tuple[object, ...] | None = None
+        self.heap: list[tuple[tuple[object, ...], int]] | None = None
         for name, x in pins.items():
             i = self.index[name]
             self.assigned[i] = x
@@ -226,7 +220,7 @@ class _Run:
         return row.violation(row.value(x)) > 0
 
     def _free(self, i: int) -> bool:
-        return i not in self.assigned
+        return i not in self.assigned and (self.upto is None or self.keys[i] >= self.upto)
 
     def _ball(self, seeds: Iterable[int], radius: int | None,
               taken: Mapping[int, Fraction] = {}) -> tuple[set[int], bool]:
@@ -269,7 +263,7 @@ class _Run:
             if values is not None:
                 fixed[self.names[i]] = values[i]
             else:
-                lo, hi = self.D[i]
+                lo, hi = self.D[i] if self._free(i) else (self.T[i], self.T[i])
                 out.append(Row(((local[i], one),), lo, hi, f"bound:{self.names[i]}",
                                Source.FIXED))
         return LinearSystem(tuple(self.names[i] for i in used), tuple(out)), fixed
@@ -342,6 +336,7 @@ class _Run:
         broken = {r for r in self.g.var_rows[i] if self._broken(r, W)}
         for _ in range(SETTLE_ROUNDS):
             if not broken:
+                self._moved_witness(old)
                 return True
             grow = {u for r in broken for u in self.g.row_vars[r]
                     if u not in old and self._free(u) and W[u] != T[u]}
@@ -353,6 +348,7 @@ class _Run:
             touched = broken | {r for u in grow for r in self.g.var_rows[u]}
             broken = {r for r in touched if self._broken(r, W)}
         if not broken:
+            self._moved_witness(old)
             return True
         for v, y in old.items():
             W[v] = y
@@ -399,6 +395,7 @@ class _Run:
             if found is not None:
                 self._pull_back(found, ball, i)
                 self.W = found
+                self._moved_witness(ball)
                 return True
             if whole or (self.exact_kind and not inside):
                 return False
@@ -436,6 +433,14 @@ class _Run:
         tol = self.tol
         for radius in RADII:
             ball, whole = self._ball((i,), radius)
+            if not whole:
+                outer_sys, _ = self._local(ball, None)
+                outer = self._outer_domains(outer_sys)
+                if outer is not None and not outer.refuted:
+                    self._tighten(ball, outer)
+                lo, hi = self.D[i]
+                if all(self.cheap(i, x) for x in choice.needs(lo, hi, prev)):
+                    return (lo, hi), radius  # attainable points of a superset: exact
             inner_sys, fixed = self._local(ball, self.W)
             if self.backend.capabilities.kind_for(inner_sys) is DomainKind.OUTER:
                 break
@@ -448,10 +453,6 @@ class _Run:
             if whole:
                 self._tighten(ball, inner)
                 return (ilo, ihi), radius
-            outer_sys, _ = self._local(ball, None)
-            outer = self._outer_domains(outer_sys)
-            if outer is not None and not outer.refuted:
-                self._tighten(ball, outer)
             lo, hi = self.D[i]
             needs = choice.needs(lo, hi, prev)
             if all(ilo - tol <= x <= ihi + tol for x in needs):
@@ -572,14 +573,60 @@ class _Run:
             closest = get_value("closest")
             for i, x in self.targets.items():
                 self.assign(i, self.pick(i, rng, closest, x))
-            for name in variable_order(self.model, self.strategy.order):
-                i = self.index[name]
-                if not self._free(i):
-                    continue
-                if keeps and not self.violated:
-                    break  # the shortcut: every remaining previous value is kept
-                self.assign(i, self.pick(i, rng, self.choice, self.prev[i]))
+            self.keys = order_keys(self.model, self.strategy.order)
+            if keeps and self.W is not None:
+                self._walk_changes(rng)
+            else:
+                self._walk_all(rng)
         return self.finish()
+
+    def _walk_all(self, rng: random.Random) -> None:
+        """Every free variable in the strategy's order gets its value by the choice."""
+        keeps = self.choice.keeps_previous
+        for i in sorted(range(len(self.names)), key=self.keys.__getitem__):
+            if not self._free(i):
+                continue
+            if keeps and not self.violated:
+                break  # the shortcut: every remaining previous value is kept
+            self.assign(i, self.pick(i, rng, self.choice, self.prev[i]))
+
+    def _walk_changes(self, rng: random.Random) -> None:
+        """The walk of a choice that keeps a feasible previous value (``closest``), visiting
+        only the variables where ``W`` differs from the previous animation, in order.
+
+        Any other free variable ``i`` has ``W[i] == prev[i]`` when its turn comes: its
+        previous value is attainable, so the choice keeps it and nothing changes (``W``
+        only changes at free variables, after the ones placed). Such a variable is placed
+        by the walk passing it (``upto``): it is fixed for the neighbourhoods after it.
+        """
+        W = self.W
+        assert W is not None
+        prev, keys = self.prev, self.keys
+        self.heap = [(keys[i], i) for i, (w, p) in enumerate(zip(W, prev, strict=True))
+                     if w is not p and w != p and self._free(i)]
+        heapq.heapify(self.heap)
+        if self.exact_D:  # exact for the assignment so far: until the walk places one
+            first = min((keys[i] for i in range(len(keys)) if self._free(i)), default=None)
+        while self.heap and self.violated:
+            key, i = heapq.heappop(self.heap)
+            W = self.W
+            assert W is not None
+            if not self._free(i) or W[i] == prev[i]:
+                continue
+            if self.exact_D and key != first:
+                self.exact_D = False  # the walk placed the variables before it
+            self.upto = key
+            self.assign(i, self.pick(i, rng, self.choice, prev[i]))
+        self.heap = None
+
+    def _moved_witness(self, where: Iterable[int]) -> None:
+        """``W`` changed at ``where``: the walk visits the free ones that now differ."""
+        if self.heap is None or self.W is None:
+            return
+        W, prev = self.W, self.prev
+        for v in where:
+            if W[v] != prev[v] and self._free(v):
+                heapq.heappush(self.heap, (self.keys[v], v))
 
     def _no_witness(self) -> None:
         fixed = {self.names[i]: x for i, x in self.assigned.items()}
@@ -594,29 +641,33 @@ class _Run:
 
     def finish(self) -> Solution:
         T = self.T
-        changed = [i for i in range(len(T)) if T[i] != self.prev[i]]
+        changed = [i for i, (x, p) in enumerate(zip(T, self.prev, strict=True))
+                   if x is not p and x != p]
         rows = set(self.checked)
         for i in changed:
             rows.update(self.g.var_rows[i])
-        sub = LinearSystem(self.system.variables, tuple(self.system.rows[r] for r in sorted(rows)))
-        values = dict(zip(self.names, T, strict=True))
-        bad = evaluate(sub, values)
-        if bad:
-            worst = bad[0]
-            row = next(r for r in sorted(rows) if self.system.rows[r].origin == worst.origin)
-            culprits = [i for i in self.g.row_vars[row] if i not in self.pins] or \
-                list(self.g.row_vars[row])
-            self.dead_end(culprits[-1], f"{worst.origin} is broken by "
-                          f"{fraction_text(worst.amount)}")
-        new = self.model.with_assignment({self.names[i]: T[i] for i in changed},
-                                         keep_system=True)
-        return Solution(new, tuple(self.names[i] for i in changed))
+        if any(self._broken(r, T) for r in rows):
+            self._broken_result(sorted(rows))
+        names = [self.names[i] for i in changed]
+        new = self.model.with_assignment({n: T[self.index[n]] for n in names}, keep_system=True)
+        carry_order(self.model, new, self.strategy.order, {n.rpartition(".")[0] for n in names})
+        return Solution(new, tuple(names))
+
+    def _broken_result(self, rows: list[int]) -> NoReturn:
+        sub = LinearSystem(self.system.variables, tuple(self.system.rows[r] for r in rows))
+        worst = evaluate(sub, dict(zip(self.names, self.T, strict=True)))[0]
+        row = next(r for r in rows if self.system.rows[r].origin == worst.origin)
+        culprits = [i for i in self.g.row_vars[row] if i not in self.pins] or \
+            list(self.g.row_vars[row])
+        self.dead_end(culprits[-1], f"{worst.origin} is broken by "
+                      f"{fraction_text(worst.amount)}")
 
 
 def resolve(model: Model, strategy: Strategy | None = None,
             backend: str | Backend | None = None, *, fixed: Mapping[str, Fraction] | None = None,
             targets: Mapping[str, Fraction] | None = None, domains: Domains | None = None,
-            suspects: Iterable[str] | None = None) -> Solution:
+            suspects: Iterable[str] | None = None,
+            bounder: str | Backend | None = BOUNDER) -> Solution:
     """Re-solve ``model`` by ``strategy`` (default: the model's own) with ``fixed`` pinned.
 
     ``targets``: variables to place first, in the given order, each at the point of
@@ -646,6 +697,10 @@ def resolve(model: Model, strategy: Strategy | None = None,
         Known domains of ``model`` to start from.
     suspects
         The only variables whose rows may be violated by the input animation.
+    bounder
+        The backend (a name or an instance) that gives outer bounds of neighbourhoods;
+        ``interval`` by default (bounds propagation); ``None`` or an unavailable one:
+        ``backend`` itself.
 
     Returns
     -------
@@ -662,8 +717,8 @@ def resolve(model: Model, strategy: Strategy | None = None,
         The backend cannot be used for this model.
     """
     b = backend_for(backend, model)
-    run = _Run(model, strategy or model.strategy, b, dict(fixed or {}), dict(targets or {}),
-               domains, suspects)
+    run = _Run(model, strategy or model.strategy, b, _bounder(bounder, b), dict(fixed or {}),
+               dict(targets or {}), domains, suspects)
     return run.run()
 
 

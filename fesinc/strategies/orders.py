@@ -7,28 +7,30 @@ order is a total, deterministic order.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from typing import TYPE_CHECKING, Any
 
+from fesinc.backends._lowering import derived
 from fesinc.model.constraints import split_variable
-from fesinc.strategies.registry import SortKey, get_order, order
+from fesinc.strategies.registry import SortKey, get_order, is_local, order
 
 if TYPE_CHECKING:
     from fesinc.model.animation import Model
 
 
-@order("time_first")
+@order("time_first", local=True)
 def time_first(model: Model) -> SortKey:
     """All times, then all values (each left to right)."""
     return lambda var: (0 if var.endswith(".t") else 1,)
 
 
-@order("value_first")
+@order("value_first", local=True)
 def value_first(model: Model) -> SortKey:
     """All values, then all times (each left to right)."""
     return lambda var: (0 if var.endswith(".v") else 1,)
 
 
-@order("left_to_right")
+@order("left_to_right", local=True)
 def left_to_right(model: Model) -> SortKey:
     """By the CP's current time, across parameters (a CP's ``t`` before its ``v``)."""
     cps = model.cp
@@ -40,7 +42,7 @@ def left_to_right(model: Model) -> SortKey:
     return key
 
 
-@order("by_parameter")
+@order("by_parameter", local=True)
 def by_parameter(model: Model) -> SortKey:
     """Parameter by parameter (in the model's parameter order), each left to right."""
     rank = {p.name: k for k, p in enumerate(model.parameters)}
@@ -81,7 +83,83 @@ def variable_order(model: Model, spec: str | tuple[str, ...]) -> list[str]:
     >>> variable_order(m, ("ry2.v",))[:2]
     ['ry2.v', 'ly0.t']
     """
-    position = {cp.id: k for k, cp in enumerate(model.control_points)}
+    keys = order_keys(model, spec)
+    variables = model.variables
+    return [variables[i] for i in sorted(range(len(variables)), key=keys.__getitem__)]
+
+
+def order_keys(model: Model, spec: str | tuple[str, ...]) -> list[tuple[Any, ...]]:
+    """Each variable's place in the order ``spec`` names, as a sort key (variables
+    numbered as in ``model.variables``; the keys are distinct, so they order totally).
+
+    Derived once per model and order: a model that :func:`carry_order` made from another
+    gets its keys from that one's, only the moved points' computed again.
+
+    Parameters
+    ----------
+    model
+        The model whose variables are ordered.
+    spec
+        An order name, names joined by ``+``, or a tuple of variable names.
+
+    Returns
+    -------
+    list of tuple
+        One key per variable; a smaller key is placed first.
+
+    Raises
+    ------
+    ModelError
+        An unknown order name.
+    """
+    def build() -> list[tuple[Any, ...]]:
+        key = _key_function(model, spec)
+        return [key(v) for v in model.variables]
+
+    return derived(model, f"order:{spec!r}", build)
+
+
+def carry_order(model: Model, moved: Model, spec: str | tuple[str, ...],
+                cps: Iterable[str]) -> None:
+    """Give ``moved`` (``model`` with only the values of ``cps`` changed) its order keys
+    from ``model``'s, recomputing only those points' variables — when every part of the
+    order is local (a variable's key depends on its own point and on nothing a move
+    changes); otherwise ``moved``'s keys are computed in full when asked for.
+
+    Parameters
+    ----------
+    model
+        The model before the move (its keys are used only if already derived).
+    moved
+        The model after it.
+    spec
+        The order.
+    cps
+        The ids of the points whose values changed.
+
+    Returns
+    -------
+    None
+        The keys are cached for ``moved``.
+    """
+    if isinstance(spec, str) and not all(map(is_local, spec.split("+"))):
+        return
+    old = order_keys(model, spec)
+
+    def build() -> list[tuple[Any, ...]]:
+        key = _key_function(moved, spec)
+        keys = list(old)
+        index = moved.system.index
+        for cp in cps:
+            for name in (f"{cp}.t", f"{cp}.v"):
+                keys[index[name]] = key(name)
+        return keys
+
+    derived(moved, f"order:{spec!r}", build)
+
+
+def _key_function(model: Model, spec: str | tuple[str, ...]) -> SortKey:
+    position = model.cp_position
     cps = model.cp
 
     def fallback(var: str) -> tuple[Any, ...]:
@@ -89,11 +167,9 @@ def variable_order(model: Model, spec: str | tuple[str, ...]) -> list[str]:
         t = cps[cp].t
         return (float(t), t, coord != "t", position[cp])  # floats compare fast, then exact
 
-    variables = list(model.variables)
     if isinstance(spec, tuple):
         listed = {name: k for k, name in enumerate(dict.fromkeys(spec))}
         rest = time_first(model)
-        return sorted(variables, key=lambda v: (0, listed[v]) if v in listed
-                      else (1, *rest(v), *fallback(v)))
+        return lambda v: ((0, listed[v]) if v in listed else (1, *rest(v), *fallback(v)))
     keys = [factory(model) for factory in get_order(spec)]
-    return sorted(variables, key=lambda v: (*(k for key in keys for k in key(v)), *fallback(v)))
+    return lambda v: (*(k for key in keys for k in key(v)), *fallback(v))

@@ -49,9 +49,10 @@ class ValueChoice:
 
 _ORDERS: dict[str, OrderFactory] = {}
 _VALUES: dict[str, ValueChoice] = {}
+_LOCAL: set[str] = set()
 
 
-def order(name: str) -> Callable[[OrderFactory], OrderFactory]:
+def order(name: str, *, local: bool = False) -> Callable[[OrderFactory], OrderFactory]:
     """Decorator: register an order factory under ``name``.
 
     Parameters
@@ -59,6 +60,10 @@ def order(name: str) -> Callable[[OrderFactory], OrderFactory]:
     name
         The order's name in a strategy (no ``+`` or ``.``, which combine and name
         variables).
+    local
+        A variable's key depends only on its own point (and on ids, parameters and
+        constraints, which a move leaves): after a move the engine then recomputes
+        the moved points' keys only instead of the whole order.
 
     Returns
     -------
@@ -89,6 +94,9 @@ def order(name: str) -> Callable[[OrderFactory], OrderFactory]:
 
     def deco(fn: OrderFactory) -> OrderFactory:
         _ORDERS[name] = fn
+        _LOCAL.discard(name)
+        if local:
+            _LOCAL.add(name)
         return fn
 
     return deco
@@ -172,6 +180,22 @@ def get_order(name: str) -> list[OrderFactory]:
                              where="strategy.order")
         out.append(_ORDERS[part])
     return out
+
+
+def is_local(name: str) -> bool:
+    """Whether the order registered as ``name`` is local (see :func:`order`).
+
+    Parameters
+    ----------
+    name
+        One order's name (no ``+``).
+
+    Returns
+    -------
+    bool
+        True when it was registered with ``local=True``.
+    """
+    return name.strip() in _LOCAL
 
 
 def get_value(name: str) -> ValueChoice:

@@ -1,0 +1,93 @@
+"""The drag path (``Session.move``: the session's domains, the order carried from move to
+move, a walk over the variables that change only) gives exactly what the engine's
+definition gives: the target clamped into its domain (``t`` then ``v``), then every other
+variable in the strategy's order at the point of its domain (under the ones placed
+before) closest to its previous value.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import replace
+from fractions import Fraction
+
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from fesinc.backends import get, registrations
+from fesinc.model import Model, evaluate
+from fesinc.session import Session
+from fesinc.strategies import resolve, variable_order
+from fesinc.strategies.values import clamp
+from fesinc.testing.scenes import generate_scene
+from fesinc.testing.strategies_hypothesis import small_models
+
+F = Fraction
+BACKEND = next(n for n in ("exact", "lp")
+               if any(r.name == n and r.availability().ok for r in registrations()))
+
+
+def by_definition(model: Model, targets: Mapping[str, Fraction]) -> dict[str, Fraction]:
+    """The drag by its definition: one whole-system domains call per variable."""
+    b = get(BACKEND)
+    prev = model.assignment()
+    placed = {n: prev[n] for n in model.frozen_variables}
+    todo = [*targets, *variable_order(model, model.strategy.order)]
+    for name in todo:
+        if name in placed:
+            continue
+        lo, hi = b.domains(model.system, placed)[name]
+        assert lo is not None and hi is not None
+        placed[name] = clamp(targets.get(name, prev[name]), lo, hi)
+    return placed
+
+
+def fresh(model: Model) -> Model:
+    """The same model with nothing derived yet (no system, no order keys)."""
+    return replace(model, control_points=tuple(model.control_points))
+
+
+@st.composite
+def drags(draw: st.DrawFn, model: Model) -> list[tuple[str, Fraction, Fraction]]:
+    """A few moves of random points to random places (some outside their domains)."""
+    ids = [c.id for c in model.control_points]
+    out = []
+    for _ in range(draw(st.integers(1, 3))):
+        cp = draw(st.sampled_from(ids))
+        t = F(draw(st.integers(-2, 4 * int(model.duration) + 2)), 4)
+        v = F(draw(st.integers(-8, 8)), 4)
+        out.append((cp, t, v))
+    return out
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.data())
+def test_drags_equal_the_definition(data: st.DataObject) -> None:
+    model = data.draw(small_models(consistent=True))
+    session = Session(model, BACKEND)
+    for cp, t, v in data.draw(drags(model)):
+        before = fresh(session.model)
+        targets = {f"{cp}.t": t, f"{cp}.v": v}
+        expected = by_definition(before, targets)
+        plain = resolve(before, targets=targets, backend=BACKEND).model  # no domains given
+        session.move(cp, t=t, v=v)
+        assert session.model.assignment() == expected
+        assert plain.assignment() == expected
+        assert not evaluate(fresh(session.model).system, expected)
+
+
+def test_a_drag_on_a_scene_changes_few_and_keeps_the_order() -> None:
+    model = generate_scene(100)
+    session = Session(model, "lp")
+    frozen = model.frozen_variables
+    cp = next(c for c in model.control_points
+              if f"{c.id}.t" not in frozen and f"{c.id}.v" not in frozen)
+    (tlo, thi), (vlo, vhi) = session.domains[f"{cp.id}.t"], session.domains[f"{cp.id}.v"]
+    assert None not in (tlo, thi, vlo, vhi)
+    t, v = (tlo + thi) / 2, (vlo + vhi) / 2  # type: ignore[operator]
+    plain = resolve(fresh(model), targets={f"{cp.id}.t": t, f"{cp.id}.v": v}, backend="lp")
+    result = session.move(cp.id, t=t, v=v)
+    assert session.model.assignment() == plain.model.assignment()
+    assert set(result.changed) <= set(plain.changed)
+    order = variable_order(session.model, session.model.strategy.order)
+    assert order == variable_order(fresh(session.model), session.model.strategy.order)
