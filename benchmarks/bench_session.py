@@ -29,7 +29,7 @@ BACKENDS = [r.name for r in registrations()
 ROUNDS = 15
 
 
-def _plan(session: Session, count: int, seed: int = 1) -> list[tuple[str, Fraction, Fraction]]:
+def plan_drags(session: Session, count: int, seed: int = 1) -> list[tuple[str, Fraction, Fraction]]:
     rng = random.Random(seed)
     model = session.model
     frozen = model.frozen_variables
@@ -61,7 +61,7 @@ def test_drag_step(benchmark: Any, n: int, backend: str, recompute: bool) -> Non
     """``recompute``: also recompute the domains from scratch (what a move does not need)."""
     session, model = _session(n, backend)
     benchmark.group = f"drag {len(model.control_points):>5} CPs"
-    plan = iter(_plan(session, ROUNDS + 1))
+    plan = iter(plan_drags(session, ROUNDS + 1))
     changed: list[int] = []
 
     def step() -> None:
