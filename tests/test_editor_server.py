@@ -116,7 +116,11 @@ def test_polling_is_cheap_until_the_state_changes(client: TestClient) -> None:
     assert r.json() == {"version": v, "unchanged": True}
     call(client, "move", cp="ly1", v="0.5")
     r = client.get(f"/api/state?since={v}", headers={"X-Fesinc-Token": TOKEN})
-    assert r.json()["version"] == v + 1 and "cps" in r.json()
+    d = r.json()["delta"]  # what changed since the version the poller holds
+    assert (d["base"], d["version"]) == (v, v + 1)
+    assert [c["id"] for c in d["changes"]["sub"]["cps"]["changed"]] == ["ly1", "ry1"]
+    r = client.get("/api/state?since=-1", headers={"X-Fesinc-Token": TOKEN})
+    assert r.json()["version"] == v + 1 and "cps" in r.json()  # unknown version: all of it
     assert client.get(f"/api/state?since={v}").status_code == 403
 
 
@@ -171,7 +175,7 @@ def test_preview_changes_nothing_and_matches_the_move(client: TestClient, smile:
     after = {c["id"]: [c["t"], c["v"]] for c in out["state"]["cps"]}
     assert {cp: after[cp] for cp in preview} == preview, "the release lands where shown"
     moved = {name.rpartition(".")[0] for name in out["move"]["changed"]}
-    assert moved == set(preview)
+    assert moved | {"ly1"} == set(preview), "the dragged point and those the re-solve moves"
 
 
 def test_refused_constraint_leaves_the_state_unchanged(client: TestClient) -> None:
@@ -380,9 +384,10 @@ def test_a_huge_number_does_not_hold_the_lock(smile: Path) -> None:
     taken: list[bool] = []
     real = editor.run
 
-    def spy(op: str, body: dict[str, Any]) -> tuple[int, dict[str, Any]]:
+    def spy(op: str, body: dict[str, Any], since: int | None = None
+            ) -> tuple[int, dict[str, Any]]:
         taken.append(True)
-        return real(op, body)
+        return real(op, body, since)
 
     editor.run = spy  # type: ignore[method-assign]
     with client_for(editor) as c:

@@ -55,14 +55,13 @@ from starlette.types import ASGIApp, Receive, Scope, Send
 
 from fesinc import blocks
 from fesinc.api import domains as fesinc_domains
-from fesinc.backends.base import refusal, requirements
-from fesinc.backends.registry import registrations
+from fesinc.editor.delta import Sent, delta
+from fesinc.editor.snapshot import StateBuilder, float_of, strategy_lists, text_of
 from fesinc.errors import FesincError, FormatError, InconsistentError, ModelError
 from fesinc.io.atomic import atomic_write
 from fesinc.io.jsonformat import (
     audio_file,
     constraint_from_json,
-    constraint_to_json,
     dumps,
     load,
     parse_json_text,
@@ -76,6 +75,7 @@ from fesinc.strategies import resolve
 
 STATIC = Path(__file__).resolve().parent / "static"
 TOKEN_HEADER = "x-fesinc-token"
+SINCE_HEADER = "x-fesinc-since"  # the version of the state the page holds (answers: deltas)
 RECOVERY_SUFFIX = ".fesinc-recovery.json"
 READ_ONLY = frozenset({"preview", "group_domain", "why", "group_why", "controls",
                        "constraint_forms", "preview_controls"})  # no new state
@@ -171,14 +171,6 @@ def new_token() -> str:
 
 # --- the state the page draws ------------------------------------------------------------------
 
-def _num(x: Fraction | None) -> float | None:
-    return None if x is None else float(x)
-
-
-def _text(x: Fraction | None) -> str | None:
-    return None if x is None else fraction_text(x)
-
-
 def cps_of_origin(origin: str, model: Model) -> tuple[str, ...]:
     """The control points a row origin (constraint id or implicit name) is about."""
     con = model.constraint.get(origin)
@@ -239,12 +231,6 @@ def face_config(doc: Mapping[str, Any] | None) -> dict[str, Any]:
             isinstance(k, str) and isinstance(v, str) for k, v in table.items()):
         raise FesincError("face mapping: 'map' must map parameter names to feature names")
     return {"rules": [dict(r) for r in rules], "map": dict(table)}
-
-
-def _strategy_lists() -> tuple[list[str], list[str]]:
-    from fesinc import strategies
-
-    return list(strategies.orders()), list(strategies.values())
 
 
 def file_audio(model: Model, path: str | Path) -> Path | None:
@@ -316,6 +302,8 @@ class Editor:
         self.offer_error: str | None = None
         self.offer_older = False
         self._why_cache: tuple[Model, Any] | None = None  # certified domains of one model
+        self._builder = StateBuilder()
+        self._sent = Sent()  # the last states sent, by version (deltas are made from them)
         if origin is not None:
             self._find_recovery(origin)
 
@@ -466,29 +454,30 @@ class Editor:
         return {"move": _move_json(r)}
 
     def op_preview(self, body: dict[str, Any]) -> dict[str, Any]:
-        """Where the strategy would put the other points if ``cp`` were moved (read only).
+        """``preview {cp, t?, v?}``: where ``move`` would put every point, without moving
+        (read only): ``{"preview": {id: [t, v]}, "dragged": [t_text, v_text]}``.
 
-        The page shows this live while a point is dragged; the same inputs given to
-        ``move`` on release give the same animation (the engine is deterministic).
+        The page shows this live while a point is dragged. It is the re-solve
+        :meth:`Session.move <fesinc.session.Session.move>` makes, with the same
+        arguments (its targets: the time clamped into its domain, then the value into
+        its domain given that time), so the dragged point's own coordinates and every
+        other point's are what the release gives (the engine is deterministic).
+        ``preview`` holds the dragged point and every point whose coordinates change.
         """
         s = self.session
         cp = self._string(body, "cp")
         if cp not in s.model.cp:
             raise FesincError(f"no control point '{cp}'")
-        fixed: dict[str, Fraction] = {}
-        for coord in ("t", "v"):
-            x = self._opt_fraction(body, coord)
-            if x is not None:  # clamped into the domain, as move() does
-                lo, hi = s.domains.bounds[f"{cp}.{coord}"]
-                x = x if lo is None else max(x, lo)
-                fixed[f"{cp}.{coord}"] = x if hi is None else min(x, hi)
-        if not fixed:
+        requested = {f"{cp}.{coord}": x for coord in ("t", "v")  # t first, as move() does
+                     if (x := self._opt_fraction(body, coord)) is not None}
+        if not requested:
             return {"preview": {}}
-        solution = resolve(s.model, s.model.strategy, s.backend, fixed=fixed,
-                           domains=s.domains, suspects=fixed)
-        moved = {name.rpartition(".")[0] for name in solution.changed} - {cp}
-        return {"preview": {c: [float(solution.model.cp[c].t), float(solution.model.cp[c].v)]
-                            for c in sorted(moved)}}
+        solution = resolve(s.model, s.model.strategy, s.backend, targets=requested,
+                           domains=s.domains, suspects=requested)
+        moved = {name.rpartition(".")[0] for name in solution.changed} | {cp}
+        placed = solution.model.cp
+        return {"preview": {c: [float(placed[c].t), float(placed[c].v)] for c in sorted(moved)},
+                "dragged": [fraction_text(placed[cp].t), fraction_text(placed[cp].v)]}
 
     def op_add_cp(self, body: dict[str, Any]) -> dict[str, Any]:
         """``add_cp {parameter, t, v}``: add a control point; answers its id as ``selected``."""
@@ -575,8 +564,8 @@ class Editor:
         """``group_domain {variables}``: the exact domain of a common shift of the variables
         (read only): ``{lo, hi, lo_text, hi_text}``, ``null`` for an infinite end."""
         lo, hi = self.session.group_domain(self._variables(body))
-        return {"group": {"lo": _num(lo), "hi": _num(hi), "lo_text": _text(lo),
-                          "hi_text": _text(hi)}}
+        return {"group": {"lo": float_of(lo), "hi": float_of(hi), "lo_text": text_of(lo),
+                          "hi_text": text_of(hi)}}
 
     def op_shift_group(self, body: dict[str, Any]) -> dict[str, Any]:
         """``shift_group {variables, delta}``: move them together, clamped to their group
@@ -752,7 +741,7 @@ class Editor:
         order = body.get("order", current.order)
         value = body.get("value", current.value)
         seed = body.get("seed", current.seed)
-        orders, values = _strategy_lists()
+        orders, values = strategy_lists()
         if not isinstance(order, str) or order not in orders:
             raise FesincError(f"unknown order {order!r}; known: {', '.join(orders)}")
         if not isinstance(value, str) or value not in values:
@@ -804,8 +793,26 @@ class Editor:
         """The operations ``POST /api/OP`` accepts: ``OP`` to its ``op_OP`` method."""
         return {name[3:]: getattr(self, name) for name in dir(self) if name.startswith("op_")}
 
-    def run(self, op: str, body: dict[str, Any]) -> tuple[int, dict[str, Any]]:
-        """Apply one operation; the answer always carries the state after it."""
+    def run(self, op: str, body: dict[str, Any], since: int | None = None
+            ) -> tuple[int, dict[str, Any]]:
+        """Apply one operation; the answer always carries the state after it.
+
+        Parameters
+        ----------
+        op
+            The operation's name (a key of :meth:`handlers`).
+        body
+            Its arguments.
+        since
+            The version of the state the caller holds: the answer then carries the
+            ``delta`` from it (:meth:`update`); ``None``: the whole ``state``.
+
+        Returns
+        -------
+        tuple
+            The HTTP status and the answer (with ``state`` or ``delta``, except for an
+            unknown operation and read-only ones).
+        """
         handler = self.handlers().get(op)
         if handler is None:
             return 404, {"error": f"unknown operation {op!r}"}
@@ -837,7 +844,7 @@ class Editor:
                     status, out = 400, {"error": " ".join(str(exc).split())}
                 except Exception as exc:  # a bug: say so, and still send the true state
                     status, out = 500, {"error": f"internal error: {type(exc).__name__}: {exc}"}
-            out["state"] = self.state()
+            out.update(self.update(since))
             return status, out
 
     def _conflict_texts(self, conflict: tuple[str, ...], body: Mapping[str, Any]
@@ -875,25 +882,17 @@ class Editor:
         return list(out)
 
     def state(self) -> dict[str, Any]:
-        """Everything the page draws, from the session (the only source of truth)."""
+        """Everything the page draws, from the session (the only source of truth).
+
+        Returns
+        -------
+        dict
+            The state, of the shape the page's ``state.js`` writes down; entries that did
+            not change since the last call are the same objects (:mod:`.snapshot`).
+        """
         s = self.session
-        model = s.model
-        dom = s.domains
-        frozen = model.frozen_variables
-        owner = {cp: i.name for i in model.instances for cp in i.control_points}
-        cowner = {c: i.name for i in model.instances for c in i.constraints}
-        orders, values = _strategy_lists()
-        needs = requirements(model.system)
-        backends = []
-        for reg in registrations():
-            av = reg.availability()
-            why = av.reason if not av.ok else refusal(reg.capabilities, needs)
-            backends.append({"name": reg.name, "usable": why is None, "why": why or "",
-                             "kind": reg.capabilities.kind_for(model.system).value})
-        bounds = {var: {"lo": _num(lo), "hi": _num(hi), "lo_text": _text(lo), "hi_text": _text(hi)}
-                  for var, (lo, hi) in dom.bounds.items()}
-        strategy = model.strategy
         path = s.path
+        model = s.model
         return {
             "version": self.version,
             "file": path.name if path else model.name or "untitled",
@@ -901,36 +900,7 @@ class Editor:
             "folder": str(self.root),
             "name": model.name,
             "dirty": self.dirty,
-            "can_undo": bool(s.can_undo),
-            "can_redo": bool(s.can_redo),
-            "undo_label": s.history[-1] if s.history else None,
-            "redo_label": s.future[0] if s.future else None,
-            "duration": float(model.duration),
-            "fps": float(model.fps),
-            "gap": float(model.gap),
-            "parameters": [{"name": p.name, "lo": float(p.lo), "hi": float(p.hi),
-                            "neutral": float(p.neutral), "fap": p.fap}
-                           for p in model.parameters],
-            "cps": [{"id": c.id, "parameter": c.parameter, "t": float(c.t), "v": float(c.v),
-                     "t_text": fraction_text(c.t), "v_text": fraction_text(c.v),
-                     "frozen_t": f"{c.id}.t" in frozen, "frozen_v": f"{c.id}.v" in frozen,
-                     "instance": owner.get(c.id)} for c in model.control_points],
-            "constraints": [{"id": c.id, "type": c.TYPE, "text": c.describe(),
-                             "cps": list(c.cps()), "json": constraint_to_json(c),
-                             "instance": cowner.get(c.id)} for c in model.constraints],
-            "frozen": list(model.frozen),
-            "domains": {"backend": dom.backend, "kind": dom.kind.value,
-                        "feasible": dom.feasible, "conflict": list(dom.conflict),
-                        "bounds": bounds},
-            "strategy": {"order": strategy.order if isinstance(strategy.order, str)
-                         else list(strategy.order),
-                         "value": strategy.value, "seed": strategy.seed},
-            "orders": orders,
-            "values": values,
-            "backends": backends,
-            "blocks": sorted(blocks.library()),
-            "instances": [{"name": i.name, "block": i.block, "at": float(i.at),
-                           "cps": list(i.control_points)} for i in model.instances],
+            **self._builder.model_state(s),
             "face": self.face,
             "audio": self.audio.name if self.audio is not None else None,
             "face_model": self.face_model.name if self.face_model is not None else None,
@@ -939,6 +909,32 @@ class Editor:
                          if self.offer is not None else None),
             "notice": self.offer_error,
         }
+
+    def update(self, since: int | None) -> dict[str, Any]:
+        """The state for a client that holds version ``since``: ``{"delta": ...}`` from that
+        version when it is one of the last few sent, else ``{"state": ...}`` (whole).
+
+        A state that differs from the one last sent under the same version (an operation
+        that failed half-way) gets a new version, so that a version always names one state.
+
+        Parameters
+        ----------
+        since
+            The version the client holds (``None``: send the whole state).
+
+        Returns
+        -------
+        dict
+            ``{"delta": d}`` (:func:`fesinc.editor.delta.delta`) or ``{"state": st}``.
+        """
+        st = self.state()
+        last = self._sent.latest()
+        if last is not None and last["version"] == self.version and \
+                delta(last, st)["changes"] is not None:
+            self.version += 1
+            st["version"] = self.version
+        self._sent.record(st)
+        return self._sent.answer(st, since)
 
 
 # --- the HTTP layer ------------------------------------------------------------------------------
@@ -1012,13 +1008,15 @@ def create_app(editor: Editor, *, token: str, port: int) -> Starlette:
         return FileResponse(STATIC / "index.html", headers=SECURITY_HEADERS)
 
     async def state(request: Request) -> Response:
-        since = request.query_params.get("since")
+        since = _version(request.query_params.get("since"))
 
         def read() -> dict[str, Any]:
             with editor.lock:
-                if since is not None and since == str(editor.version):
+                if since is not None and since == editor.version:
                     return {"version": editor.version, "unchanged": True}  # a cheap poll
-                return editor.state()
+                answer = editor.update(since)
+                whole: dict[str, Any] | None = answer.get("state")
+                return answer if whole is None else whole
         return JSONResponse(await run_in_threadpool(read), headers=SECURITY_HEADERS)
 
     def refuse(status: int, message: str) -> Response:
@@ -1036,7 +1034,8 @@ def create_app(editor: Editor, *, token: str, port: int) -> Starlette:
             body = await run_in_threadpool(parse_body, raw)
         except RequestError as exc:
             return refuse(exc.status, str(exc))
-        status, out = await run_in_threadpool(editor.run, op, body)
+        since = _version(request.headers.get(SINCE_HEADER))
+        status, out = await run_in_threadpool(editor.run, op, body, since)
         return JSONResponse(out, status_code=status, headers=SECURITY_HEADERS)
 
     async def audio(request: Request) -> Response:
@@ -1061,6 +1060,13 @@ def create_app(editor: Editor, *, token: str, port: int) -> Starlette:
     app = Starlette(routes=routes)
     app.add_middleware(LocalOnly, port=port)
     return app
+
+
+def _version(text: str | None) -> int | None:
+    """A version a client says it holds (``None``: none, or not a version number)."""
+    if text is None or not text.isdigit() or len(text) > 18:
+        return None
+    return int(text)
 
 
 async def _read_body(request: Request) -> bytes:
