@@ -8,7 +8,8 @@ their values. What it does to stay fast is invisible in the result:
 * **shortcut** — with a value choice that keeps feasible previous values
   (``closest``), when the previous values of all remaining variables are feasible
   together with the assignment so far (checked exactly), they are all kept;
-* **witness** — the engine keeps one exact solution ``W`` of the assignment so far
+* **witness** — the engine keeps one exact solution ``W`` (``witness``; the values
+  placed or tentative: ``tentative``, the known bounds: ``bounds``) of the assignment so far
   that differs from the previous animation only near the rows it broke (found by
   asking the backend about a small neighbourhood with the rest fixed, growing it
   until it answers). A choice made on a superset of the domain (the session's
@@ -136,97 +137,75 @@ def exact_backends(system: LinearSystem) -> list[str]:
             if r.name in accepting and r.capabilities.kind_for(system) is not DomainKind.OUTER]
 
 
-class _Run:
-    """One re-solve. Variables are numbered as in the model's system."""
+class _Placement:
+    """The assignment being built: the previous animation, what is placed (frozen,
+    pinned, the targets, the walk's choices) and the tentative values of the rest (their
+    previous ones), with the rows the tentative values break.
 
-    def __init__(self, model: Model, strategy: Strategy, backend: Backend, bounder: Backend,
-                 pins: Mapping[str, Fraction], targets: Mapping[str, Fraction],
-                 domains: Domains | None, suspects: Iterable[str] | None) -> None:
-        self.model = model
-        self.strategy = strategy
-        self.choice: ValueChoice = get_value(strategy.value)
-        if isinstance(strategy.order, str):
-            get_order(strategy.order)  # unknown names fail before any work
-        self.backend = backend
+    The walk over the order may place variables by passing them: every variable whose
+    order key is below ``upto`` is placed at its tentative value.
+    """
+
+    def __init__(self, model: Model, pins: Mapping[str, Fraction]) -> None:
         self.system = system = model.system
-        self.g = _graph(system)
+        self.graph = _graph(system)
         self.names = system.variables
         self.index = system.index
-        self.tol = backend.capabilities.tolerance
-        self.exact_kind = backend.capabilities.kind_for(system) is not DomainKind.OUTER
-        self.bounder = bounder
-        self.prev = [x for c in model.control_points for x in (c.t, c.v)]
-        self.T = list(self.prev)
-        self.assigned: dict[int, Fraction] = {}
+        self.previous = [x for c in model.control_points for x in (c.t, c.v)]
+        self.tentative = list(self.previous)
+        self.placed: dict[int, Fraction] = {}
         for name in model.frozen_variables:
             i = self.index[name]
-            self.assigned[i] = self.prev[i]
-        # the walk placed every variable whose order key is below ``upto`` (None: none)
-        self.keys: list[tuple[object, ...]] = []
-        self.upto: tuple[object, ...] | None = None
-        self.heap: list[tuple[tuple[object, ...], int]] | None = None
+            self.placed[i] = self.previous[i]
         for name, x in pins.items():
             i = self.index[name]
-            self.assigned[i] = x
-            self.T[i] = x
+            self.placed[i] = self.tentative[i] = x
         self.pins = {self.index[n] for n in pins}
-        self.targets = {self.index[n]: x for n, x in targets.items()
-                        if self.index[n] not in self.assigned}
-        self.D = self._initial_domains(domains)
-        if suspects is None:
-            rows: Iterable[int] = range(len(system.rows))
-        else:
-            rows = {r for n in (*suspects, *pins, *targets)
-                    for r in self.g.var_rows[self.index[n]]}
-        self.violated = {r for r in rows if self._broken(r, self.T)}
-        self.checked = set(self.violated)
-        self.W: list[Fraction] | None = None
-        self.fresh: set[int] = set()  # variables whose D the backend gave under the current A
-        # the given domains are exact for the assignment as it starts (frozen values only)
-        self.exact_D = (not pins and domains is not None and domains.feasible
-                        and domains.kind is DomainKind.EXACT)
+        self.keys: list[tuple[object, ...]] = []
+        self.upto: tuple[object, ...] | None = None
+        self.violated: set[int] = set()
 
-    # --- helpers -------------------------------------------------------------------------
+    def free(self, i: int) -> bool:
+        """Not placed yet (neither fixed nor passed by the walk)."""
+        return i not in self.placed and (self.upto is None or self.keys[i] >= self.upto)
 
-    def _initial_domains(self, domains: Domains | None) -> list[Bounds]:
-        """Bounds to start from: the rows' own single-variable bounds, narrowed by known
-        exact or outer domains (cached: a session passes the same domains every drag)."""
-        use = (domains is not None and not domains.refuted
-               and domains.kind is not DomainKind.LATTICE)
-        key = domains if use else None
-        cached = self.g.start
-        if cached is not None and cached[0]() is key:
-            out = list(cached[1])
-        else:
-            out = []
-            bounds = domains.bounds if use and domains is not None else {}
-            for i, name in enumerate(self.names):
-                glo, ghi = self.g.lo[i], self.g.hi[i]
-                # every variable has finite single-variable rows (time, value range)
-                lo = glo if glo is not None else Fraction(0)
-                hi = ghi if ghi is not None else lo
-                if name in bounds:
-                    dlo, dhi = bounds[name]
-                    lo = lo if dlo is None else max(lo, dlo)
-                    hi = hi if dhi is None else min(hi, dhi)
-                out.append((lo, hi) if lo <= hi else (hi, hi))
-            self.g.start = (weakref.ref(key) if key is not None else lambda: None, list(out))
-        for i, x in self.assigned.items():
-            out[i] = (x, x)
-        return out
-
-    def _broken(self, r: int, x: list[Fraction]) -> bool:
+    def broken(self, r: int, x: list[Fraction]) -> bool:
+        """Row ``r`` is violated by the values ``x`` (exactly)."""
         row = self.system.rows[r]
         return row.violation(row.value(x)) > 0
 
-    def _free(self, i: int) -> bool:
-        return i not in self.assigned and (self.upto is None or self.keys[i] >= self.upto)
+    def place(self, i: int, x: Fraction) -> None:
+        """Place ``i`` at ``x``, keeping the broken rows up to date."""
+        self.placed[i] = x
+        T = self.tentative
+        if T[i] != x:
+            T[i] = x
+            for r in self.graph.var_rows[i]:
+                if self.broken(r, T):
+                    self.violated.add(r)
+                else:
+                    self.violated.discard(r)
 
-    def _ball(self, seeds: Iterable[int], radius: int | None,
-              taken: Mapping[int, Fraction] = {}) -> tuple[set[int], bool]:
+    def changed(self) -> list[int]:
+        """The variables whose tentative value differs from the previous one."""
+        return [i for i, (x, p) in enumerate(zip(self.tentative, self.previous, strict=True))
+                if x is not p and x != p]
+
+
+class _Neighbourhood:
+    """Balls of free variables (row hops in the constraint graph) and their local systems:
+    the rows touching a ball, with its border fixed (inner) or bounded (outer)."""
+
+    def __init__(self, placement: _Placement) -> None:
+        self.placement = placement
+        self.graph = placement.graph
+
+    def ball(self, seeds: Iterable[int], radius: int | None) -> tuple[set[int], bool]:
         """Free variables within ``radius`` row-hops of ``seeds``; True when that is all
         that is reachable (the neighbourhood is the seeds' whole component)."""
-        ball = {i for i in seeds if self._free(i) and i not in taken}
+        free = self.placement.free
+        var_rows, row_vars = self.graph.var_rows, self.graph.row_vars
+        ball = {i for i in seeds if free(i)}
         frontier = list(ball)
         hops = 0
         while frontier:
@@ -235,53 +214,211 @@ class _Run:
             hops += 1
             nxt = []
             for v in frontier:
-                for r in self.g.var_rows[v]:
-                    for u in self.g.row_vars[r]:
-                        if u not in ball and self._free(u) and u not in taken:
+                for r in var_rows[v]:
+                    for u in row_vars[r]:
+                        if u not in ball and free(u):
                             ball.add(u)
                             nxt.append(u)
             frontier = nxt
         return ball, True
 
-    def _local(self, free: set[int], values: list[Fraction] | None
-               ) -> tuple[LinearSystem, dict[str, Fraction]]:
-        """The rows touching ``free``; the other variables in them are fixed to ``values``
-        (inner) or, with ``values=None``, bounded by their known domains (outer)."""
-        rows = sorted({r for v in free for r in self.g.var_rows[v]})
-        used = sorted({i for r in rows for i in self.g.row_vars[r]} | free)
+    def inner(self, ball: set[int], values: list[Fraction]
+              ) -> tuple[LinearSystem, dict[str, Fraction]]:
+        """The rows touching ``ball``, the other variables in them fixed to ``values``."""
+        rows, _, border = self._rows(ball)
+        names = self.placement.names
+        return rows, {names[i]: values[i] for i in border}
+
+    def outer(self, ball: set[int], bounds: list[Bounds]) -> LinearSystem:
+        """The rows touching ``ball``, the other variables in them bounded by ``bounds``
+        (placed ones: at their values)."""
+        rows, used, border = self._rows(ball)
+        p = self.placement
+        local = {old: new for new, old in enumerate(used)}
+        one = Fraction(1)
+        extra = []
+        for i in border:
+            lo, hi = bounds[i] if p.free(i) else (p.tentative[i], p.tentative[i])
+            extra.append(Row(((local[i], one),), lo, hi, f"bound:{p.names[i]}", Source.FIXED))
+        return LinearSystem(rows.variables, (*rows.rows, *extra))
+
+    def _rows(self, ball: set[int]) -> tuple[LinearSystem, list[int], list[int]]:
+        graph, system = self.graph, self.placement.system
+        rows = sorted({r for v in ball for r in graph.var_rows[v]})
+        used = sorted({i for r in rows for i in graph.row_vars[r]} | ball)
         local = {old: new for new, old in enumerate(used)}
         out = []
         for r in rows:
-            row = self.system.rows[r]
+            row = system.rows[r]
             out.append(Row(tuple((local[i], c) for i, c in row.terms), row.lo, row.hi,
                            row.origin, row.source, row.kind))
-        fixed: dict[str, Fraction] = {}
-        one = Fraction(1)
-        for i in used:
-            if i in free:
-                continue
-            if values is not None:
-                fixed[self.names[i]] = values[i]
-            else:
-                lo, hi = self.D[i] if self._free(i) else (self.T[i], self.T[i])
-                out.append(Row(((local[i], one),), lo, hi, f"bound:{self.names[i]}",
-                               Source.FIXED))
-        return LinearSystem(tuple(self.names[i] for i in used), tuple(out)), fixed
+        names = self.placement.names
+        return (LinearSystem(tuple(names[i] for i in used), tuple(out)), used,
+                [i for i in used if i not in ball])
 
-    def _domains(self, system: LinearSystem, fixed: Mapping[str, Fraction],
-                 backend: Backend | None = None) -> Domains | None:
+
+class _DomainOracle:
+    """Bounds of each variable under the assignment so far: a known superset to start
+    from (the given domains, the rows' own bounds), narrowed on neighbourhoods (inner
+    bounds attainable, outer ones valid) until a value choice on them is exact."""
+
+    def __init__(self, placement: _Placement, hood: _Neighbourhood, backend: Backend,
+                 bounder: Backend, domains: Domains | None) -> None:
+        self.placement = placement
+        self.hood = hood
+        self.backend = backend
+        self.bounder = bounder
+        self.tol = backend.capabilities.tolerance
+        self.bounds = self._start(domains)
+        self.fresh: set[int] = set()  # whose bounds the backend gave under the assignment
+        # the given domains are exact for the assignment as it starts (frozen values only)
+        self.exact = (not placement.pins and domains is not None and domains.feasible
+                      and domains.kind is DomainKind.EXACT)
+
+    def _start(self, domains: Domains | None) -> list[Bounds]:
+        """Bounds to start from: the rows' own single-variable bounds, narrowed by known
+        exact or outer domains (cached: a session passes the same domains every drag)."""
+        p = self.placement
+        use = (domains is not None and not domains.refuted
+               and domains.kind is not DomainKind.LATTICE)
+        key = domains if use else None
+        cached = p.graph.start
+        if cached is not None and cached[0]() is key:
+            out = list(cached[1])
+        else:
+            out = []
+            bounds = domains.bounds if use and domains is not None else {}
+            for i, name in enumerate(p.names):
+                glo, ghi = p.graph.lo[i], p.graph.hi[i]
+                # every variable has finite single-variable rows (time, value range)
+                lo = glo if glo is not None else Fraction(0)
+                hi = ghi if ghi is not None else lo
+                if name in bounds:
+                    dlo, dhi = bounds[name]
+                    lo = lo if dlo is None else max(lo, dlo)
+                    hi = hi if dhi is None else min(hi, dhi)
+                out.append((lo, hi) if lo <= hi else (hi, hi))
+            p.graph.start = (weakref.ref(key) if key is not None else lambda: None, list(out))
+        for i, x in p.placed.items():
+            out[i] = (x, x)
+        return out
+
+    def place(self, i: int, x: Fraction) -> None:
+        """``i`` is placed at ``x``: its bounds are the point, the others' no longer fresh."""
+        self.bounds[i] = (x, x)
+        self.fresh = set()
+        self.exact = False
+
+    def ask(self, system: LinearSystem, fixed: Mapping[str, Fraction],
+            backend: Backend | None = None) -> Domains | None:
+        """The backend's domains of a local system (None when it failed)."""
         try:
             return (backend or self.backend).domains(system, fixed)
         except BackendFailedError:
             return None
 
-    def _outer_domains(self, system: LinearSystem) -> Domains | None:
-        """Outer bounds of a local system: any superset serves, so the propagator
-        answers when it is available (a fraction of an LP's cost), else the backend."""
-        return self._domains(system, {}, self.bounder)
+    def ask_outer(self, system: LinearSystem) -> Domains | None:
+        """Outer bounds of a local system: any superset serves, so the bounder answers
+        (bounds propagation: a fraction of an LP's cost)."""
+        return self.ask(system, {}, self.bounder)
 
-    def _witness(self, system: LinearSystem, fixed: Mapping[str, Fraction], ball: set[int],
-                 base: list[Fraction]) -> list[Fraction] | None:
+    def ends(self, d: Domains, i: int) -> Bounds:
+        """``i``'s ends in ``d``, its known bounds where ``d`` has none."""
+        lo, hi = d.bounds[self.placement.names[i]]
+        dlo, dhi = self.bounds[i]
+        return (dlo if lo is None else lo, dhi if hi is None else hi)
+
+    def tighten(self, ball: Iterable[int], d: Domains) -> None:
+        """Narrow the ball's bounds by valid (outer or exact) domains ``d``."""
+        for v in ball:
+            lo, hi = self.ends(d, v)
+            dlo, dhi = self.bounds[v]
+            nlo, nhi = max(lo, dlo), min(hi, dhi)
+            if nlo <= nhi:
+                self.bounds[v] = (nlo, nhi)
+
+    def refine(self, i: int, prev: Fraction, choice: ValueChoice,
+               witnesses: _Witnesses) -> tuple[Bounds, int | None]:
+        """Bounds of ``i`` on which ``choice`` is exact (exact backends), from inner/outer
+        neighbourhood domains grown until they agree; and the radius that settled it."""
+        W = witnesses.current
+        assert W is not None
+        for radius in RADII:
+            ball, whole = self.hood.ball((i,), radius)
+            if not whole:
+                outer = self.ask_outer(self.hood.outer(ball, self.bounds))
+                if outer is not None and not outer.refuted:
+                    self.tighten(ball, outer)
+                lo, hi = self.bounds[i]
+                if all(witnesses.cheap(i, x) for x in choice.needs(lo, hi, prev)):
+                    return (lo, hi), radius  # attainable points of a superset: exact
+            inner_sys, fixed = self.hood.inner(ball, W)
+            if self.backend.capabilities.kind_for(inner_sys) is DomainKind.OUTER:
+                break
+            inner = self.ask(inner_sys, fixed)
+            if inner is None or not inner.feasible:
+                # W solves this system exactly: a float backend lost it (a degenerate
+                # point domain, crossed bounds). The witness's value is attainable.
+                return (W[i], W[i]), None
+            ilo, ihi = self.ends(inner, i)
+            if whole:
+                self.tighten(ball, inner)
+                return (ilo, ihi), radius
+            lo, hi = self.bounds[i]
+            needs = choice.needs(lo, hi, prev)
+            if all(ilo - self.tol <= x <= ihi + self.tol for x in needs):
+                return (max(lo, ilo), min(hi, ihi)), radius
+        return self.component(i, W), None
+
+    def outer_local(self, i: int) -> Bounds:
+        """Outer bounds of ``i`` from its neighbourhood with the border inside its known
+        bounds (an outer backend: any superset is as good a domain as it gives; the
+        witness then decides what is attainable)."""
+        ball, _ = self.hood.ball((i,), OUTER_RADIUS)
+        d = self.ask_outer(self.hood.outer(ball, self.bounds))
+        if d is not None and not d.refuted:
+            self.tighten(ball, d)
+        return self.bounds[i]
+
+    def component(self, i: int, W: list[Fraction] | None) -> Bounds:
+        """The backend's domains of ``i``'s whole component under the assignment so far."""
+        if i not in self.fresh:
+            ball, _ = self.hood.ball((i,), None)
+            system, fixed = self.hood.inner(ball, self.placement.tentative)
+            d = self.ask(system, fixed)
+            if (d is None or d.refuted) and W is not None:
+                return (W[i], W[i])  # the backend lost what W proves feasible
+            if d is None or d.refuted:
+                _dead_end(self.backend, self.placement.system, self.placement.names[i],
+                          "its domain is empty given the values chosen so far")
+            for v in ball:
+                self.bounds[v] = self.ends(d, v)
+            self.fresh = ball
+        return self.bounds[i]
+
+
+class _Witnesses:
+    """One exact solution ``current`` (W) of the assignment so far, kept near the
+    tentative values: it proves values attainable without a solver call where it can
+    (W itself, or W with a small group moved back), and asks the backend about a
+    neighbourhood (the rest fixed to W) where it cannot.
+
+    ``moved`` is told the variables where W changed (the walk follows them).
+    """
+
+    def __init__(self, placement: _Placement, hood: _Neighbourhood, oracle: _DomainOracle,
+                 backend: Backend) -> None:
+        self.placement = placement
+        self.hood = hood
+        self.oracle = oracle
+        self.backend = backend
+        self.tol = backend.capabilities.tolerance
+        self.exact_kind = backend.capabilities.kind_for(placement.system) is not DomainKind.OUTER
+        self.current: list[Fraction] | None = None
+        self.moved: Callable[[Iterable[int]], None] = lambda where: None
+
+    def solved(self, system: LinearSystem, fixed: Mapping[str, Fraction], ball: set[int],
+               base: list[Fraction]) -> list[Fraction] | None:
         """``base`` with the ball's values from a backend witness, exactly checked."""
         try:
             res = self.backend.feasible(system, fixed)
@@ -289,28 +426,28 @@ class _Run:
             return None
         if res.status is not Status.FEASIBLE or res.witness is None:
             return None
+        p = self.placement
         W = list(base)
         for i in ball:
-            W[i] = Fraction(res.witness[self.names[i]])
+            W[i] = Fraction(res.witness[p.names[i]])
         for name, x in fixed.items():
-            W[self.index[name]] = x
-        if evaluate(system, {n: W[self.index[n]] for n in system.variables}):
+            W[p.index[name]] = x
+        if evaluate(system, {n: W[p.index[n]] for n in system.variables}):
             return None
         return W
 
-    # --- the witness ---------------------------------------------------------------------
-
-    def initial_witness(self) -> list[Fraction] | None:
+    def initial(self) -> list[Fraction] | None:
         """An exact solution of the assignment so far near the tentative values."""
-        if not self.violated:
-            return list(self.T)
+        p = self.placement
+        if not p.violated:
+            return list(p.tentative)
         seeds: set[int] = set()
-        for r in self.violated:
-            seeds.update(i for i in self.g.row_vars[r] if self._free(i))
+        for r in p.violated:
+            seeds.update(i for i in p.graph.row_vars[r] if p.free(i))
         for radius in (2, 8, None):
-            ball, whole = self._ball(seeds, radius)
-            system, fixed = self._local(ball, self.T)
-            W = self._witness(system, fixed, ball, self.T)
+            ball, whole = self.hood.ball(seeds, radius)
+            system, fixed = self.hood.inner(ball, p.tentative)
+            W = self.solved(system, fixed, ball, p.tentative)
             if W is not None or whole:
                 return W
         return None
@@ -321,7 +458,7 @@ class _Run:
         ``W`` with ``i = x``, and the variables of the rows that breaks put back to their
         tentative values (a group: synchronised times move together), checked exactly.
         """
-        W = self.W
+        W = self.current
         if W is None:
             return False
         return W[i] == x or self._settle(W, i, x)
@@ -330,25 +467,25 @@ class _Run:
         """Set ``W[i] = x`` and pull the free variables of the rows that breaks back to
         their tentative values, growing the group while that helps; keep the change
         when every row holds (exactly), undo it otherwise."""
-        T = self.T
+        p = self.placement
+        T, broken_by, graph = p.tentative, p.broken, p.graph
         old = {i: W[i]}
         W[i] = x
-        broken = {r for r in self.g.var_rows[i] if self._broken(r, W)}
+        broken = {r for r in graph.var_rows[i] if broken_by(r, W)}
         for _ in range(SETTLE_ROUNDS):
             if not broken:
-                self._moved_witness(old)
-                return True
-            grow = {u for r in broken for u in self.g.row_vars[r]
-                    if u not in old and self._free(u) and W[u] != T[u]}
+                break
+            grow = {u for r in broken for u in graph.row_vars[r]
+                    if u not in old and p.free(u) and W[u] != T[u]}
             if not grow or len(old) + len(grow) > SETTLE_SIZE:
                 break
             for u in grow:
                 old[u] = W[u]
                 W[u] = T[u]
-            touched = broken | {r for u in grow for r in self.g.var_rows[u]}
-            broken = {r for r in touched if self._broken(r, W)}
+            touched = broken | {r for u in grow for r in graph.var_rows[u]}
+            broken = {r for r in touched if broken_by(r, W)}
         if not broken:
-            self._moved_witness(old)
+            self.moved(old)
             return True
         for v, y in old.items():
             W[v] = y
@@ -366,36 +503,37 @@ class _Run:
         """
         if self.cheap(i, x):
             return True
-        W = self.W
+        W = self.current
         if W is None:
             return False
+        p = self.placement
         seeds = {i}
         if not inside:
             old, W[i] = W[i], x
-            for r in self.g.var_rows[i]:
-                if self._broken(r, W):
-                    seeds.update(v for v in self.g.row_vars[r] if self._free(v))
+            for r in p.graph.var_rows[i]:
+                if p.broken(r, W):
+                    seeds.update(v for v in p.graph.row_vars[r] if p.free(v))
             W[i] = old
         radii = RADII[RADII.index(radius):] if inside else (0, *RADII)
         for rad in radii:
-            ball, whole = self._ball(seeds, rad)
-            system, fixed = self._local(ball, W)
+            ball, whole = self.hood.ball(seeds, rad)
+            system, fixed = self.hood.inner(ball, W)
             if self.exact_kind and not inside:
-                d = self._domains(system, fixed)
+                d = self.oracle.ask(system, fixed)
                 if d is None or not d.feasible:
                     return False
-                lo, hi = self._ends(d, self.names[i], i)
+                lo, hi = self.oracle.ends(d, i)
                 if not lo - self.tol <= x <= hi + self.tol:
                     if whole:
                         return False
                     continue
-            fixed[self.names[i]] = x
+            fixed[p.names[i]] = x
             ball.discard(i)
-            found = self._witness(system, fixed, ball, W)
+            found = self.solved(system, fixed, ball, W)
             if found is not None:
                 self._pull_back(found, ball, i)
-                self.W = found
-                self._moved_witness(ball)
+                self.current = found
+                self.moved(ball)
                 return True
             if whole or (self.exact_kind and not inside):
                 return False
@@ -409,147 +547,27 @@ class _Run:
         All at once, then the variables of every row that breaks go back to the
         witness's values, until no row breaks (at worst: the witness itself).
         """
-        T = self.T
+        p = self.placement
+        T, graph = p.tentative, p.graph
         mine = {v: W[v] for v in ball if v != hold and W[v] != T[v]}
         for v in mine:
             W[v] = T[v]
-        touched = {r for v in mine for r in self.g.var_rows[v]}
+        touched = {r for v in mine for r in graph.var_rows[v]}
         while touched:
-            broken = {r for r in touched if self._broken(r, W)}
-            back = {u for r in broken for u in self.g.row_vars[r]
+            broken = {r for r in touched if p.broken(r, W)}
+            back = {u for r in broken for u in graph.row_vars[r]
                     if u in mine and W[u] != mine[u]}
             for u in back:
                 W[u] = mine[u]
-            touched = broken | {r for u in back for r in self.g.var_rows[u]}
+            touched = broken | {r for u in back for r in graph.var_rows[u]}
             if not back:
                 break
-
-    # --- domains -------------------------------------------------------------------------
-
-    def refine(self, i: int, prev: Fraction, choice: ValueChoice) -> tuple[Bounds, int | None]:
-        """Bounds of ``i`` on which ``choice`` is exact (exact backends), from inner/outer
-        neighbourhood domains grown until they agree; and the radius that settled it."""
-        assert self.W is not None
-        tol = self.tol
-        for radius in RADII:
-            ball, whole = self._ball((i,), radius)
-            if not whole:
-                outer_sys, _ = self._local(ball, None)
-                outer = self._outer_domains(outer_sys)
-                if outer is not None and not outer.refuted:
-                    self._tighten(ball, outer)
-                lo, hi = self.D[i]
-                if all(self.cheap(i, x) for x in choice.needs(lo, hi, prev)):
-                    return (lo, hi), radius  # attainable points of a superset: exact
-            inner_sys, fixed = self._local(ball, self.W)
-            if self.backend.capabilities.kind_for(inner_sys) is DomainKind.OUTER:
-                break
-            inner = self._domains(inner_sys, fixed)
-            if inner is None or not inner.feasible:
-                # W solves this system exactly: a float backend lost it (a degenerate
-                # point domain, crossed bounds). The witness's value is attainable.
-                return (self.W[i], self.W[i]), None
-            ilo, ihi = self._ends(inner, self.names[i], i)
-            if whole:
-                self._tighten(ball, inner)
-                return (ilo, ihi), radius
-            lo, hi = self.D[i]
-            needs = choice.needs(lo, hi, prev)
-            if all(ilo - tol <= x <= ihi + tol for x in needs):
-                return (max(lo, ilo), min(hi, ihi)), radius
-        return self.component_domains(i), None
-
-    def _ends(self, d: Domains, name: str, i: int) -> Bounds:
-        lo, hi = d.bounds[name]
-        dlo, dhi = self.D[i]
-        return (dlo if lo is None else lo, dhi if hi is None else hi)
-
-    def _tighten(self, ball: Iterable[int], d: Domains) -> None:
-        for v in ball:
-            lo, hi = self._ends(d, self.names[v], v)
-            dlo, dhi = self.D[v]
-            nlo, nhi = max(lo, dlo), min(hi, dhi)
-            if nlo <= nhi:
-                self.D[v] = (nlo, nhi)
-
-    def outer_local(self, i: int) -> Bounds:
-        """Outer bounds of ``i`` from its neighbourhood with the border inside its known
-        bounds (an outer backend: any superset is as good a domain as it gives; the
-        witness then decides what is attainable)."""
-        ball, _ = self._ball((i,), OUTER_RADIUS)
-        system, _ = self._local(ball, None)
-        d = self._outer_domains(system)
-        if d is not None and not d.refuted:
-            self._tighten(ball, d)
-        return self.D[i]
-
-    def component_domains(self, i: int) -> Bounds:
-        """The backend's domains of ``i``'s whole component under the assignment so far."""
-        if i not in self.fresh:
-            ball, _ = self._ball((i,), None)
-            system, fixed = self._local(ball, self.T)
-            d = self._domains(system, fixed)
-            if (d is None or d.refuted) and self.W is not None:
-                return (self.W[i], self.W[i])  # the backend lost what W proves feasible
-            if d is None or d.refuted:
-                self.dead_end(i, "its domain is empty given the values chosen so far")
-            for v in ball:
-                self.D[v] = self._ends(d, self.names[v], v)
-            self.fresh = ball
-        return self.D[i]
-
-    def dead_end(self, i: int, why: str) -> NoReturn:
-        name = self.names[i]
-        b = self.backend.name
-        if self.exact_kind:
-            raise BackendFailedError(f"backend '{b}' allowed values that leave no solution at "
-                                     f"{name} ({why}); its answers do not check exactly")
-        exact = ", ".join(exact_backends(self.system)) or "an exact backend"
-        raise DeadEndError(f"dead end at {name}: {why}; backend '{b}' gives outer domains "
-                           f"here, which do not promise a solution — use {exact}",
-                           variable=name, backend=b)
-
-    # --- the run -------------------------------------------------------------------------
-
-    def assign(self, i: int, x: Fraction) -> None:
-        self.assigned[i] = x
-        self.D[i] = (x, x)
-        self.fresh = set()
-        self.exact_D = False
-        if self.T[i] != x:
-            self.T[i] = x
-            for r in self.g.var_rows[i]:
-                if self._broken(r, self.T):
-                    self.violated.add(r)
-                else:
-                    self.violated.discard(r)
-
-    def pick(self, i: int, rng: random.Random, choice: ValueChoice,
-             prev: Fraction) -> Fraction:
-        lo, hi = self.D[i]
-        radius: int | None = None
-        if not self.exact_D and not all(self.cheap(i, x) for x in choice.needs(lo, hi, prev)):
-            if self.exact_kind and self.W is not None:
-                (lo, hi), radius = self.refine(i, prev, choice)
-            elif self.W is not None:
-                lo, hi = self.outer_local(i)
-            else:
-                lo, hi = self.component_domains(i)
-        x = choice.choose(lo, hi, prev, rng)
-        if (self.W is not None and self.tol and x in (lo, hi)
-                and abs(x - self.W[i]) <= self.tol):
-            x = self.W[i]  # a float end: the same value to the backend, and exact
-        if self.W is None:
-            return x  # no witness (an outer backend): carry on unproven, the final check decides
-        if self.attain(i, x, radius, inside=radius is not None and self.exact_kind):
-            return x
-        return self.nudge(i, x)
 
     def nudge(self, i: int, x: Fraction) -> Fraction:
         """A value the backend allowed that does not check exactly (a float end, an outer
         domain): move it towards ``W[i]``, which is exact, until it checks."""
-        assert self.W is not None
-        w = self.W[i]
+        assert self.current is not None
+        w = self.current[i]
         for frac in (Fraction(1, 10**6), Fraction(1, 1000), Fraction(1, 2)):
             a, b = sorted((x + (w - x) * frac / 2, x + (w - x) * frac))
             y = simplest_between(a, b)
@@ -557,38 +575,110 @@ class _Run:
                 return y
         return w
 
+
+def _dead_end(backend: Backend, system: LinearSystem, name: str, why: str) -> NoReturn:
+    """Raise for a variable left without a value: the backend's fault when its domains
+    are exact, else the dead end an outer backend can lead to."""
+    b = backend.name
+    if backend.capabilities.kind_for(system) is not DomainKind.OUTER:
+        raise BackendFailedError(f"backend '{b}' allowed values that leave no solution at "
+                                 f"{name} ({why}); its answers do not check exactly")
+    exact = ", ".join(exact_backends(system)) or "an exact backend"
+    raise DeadEndError(f"dead end at {name}: {why}; backend '{b}' gives outer domains "
+                       f"here, which do not promise a solution — use {exact}",
+                       variable=name, backend=b)
+
+
+class _Walk:
+    """One re-solve: the targets placed first, then the strategy's order walked (each
+    variable at its value choice on bounds the oracle makes exact, proven attainable by
+    the witnesses), then the exact check of every row that changed."""
+
+    def __init__(self, model: Model, strategy: Strategy, backend: Backend, bounder: Backend,
+                 pins: Mapping[str, Fraction], targets: Mapping[str, Fraction],
+                 domains: Domains | None, suspects: Iterable[str] | None) -> None:
+        self.model = model
+        self.strategy = strategy
+        self.choice: ValueChoice = get_value(strategy.value)
+        if isinstance(strategy.order, str):
+            get_order(strategy.order)  # unknown names fail before any work
+        self.backend = backend
+        self.placement = p = _Placement(model, pins)
+        self.hood = _Neighbourhood(p)
+        self.oracle = _DomainOracle(p, self.hood, backend, bounder, domains)
+        self.witnesses = _Witnesses(p, self.hood, self.oracle, backend)
+        self.targets = {p.index[n]: x for n, x in targets.items() if p.index[n] not in p.placed}
+        if suspects is None:
+            rows: Iterable[int] = range(len(p.system.rows))
+        else:
+            rows = {r for n in (*suspects, *pins, *targets) for r in p.graph.var_rows[p.index[n]]}
+        p.violated = {r for r in rows if p.broken(r, p.tentative)}
+        self.checked = set(p.violated)
+        self.heap: list[tuple[tuple[object, ...], int]] | None = None
+
     def run(self) -> Solution:
-        for r in self.violated:
-            if all(not self._free(i) for i in self.g.row_vars[r]):
-                row = self.system.rows[r]
-                pinned = [f"fixed:{self.names[i]}" for i in self.g.row_vars[r] if i in self.pins]
+        p = self.placement
+        for r in p.violated:
+            if all(not p.free(i) for i in p.graph.row_vars[r]):
+                row = p.system.rows[r]
+                pinned = [f"fixed:{p.names[i]}" for i in p.graph.row_vars[r] if i in p.pins]
                 raise InconsistentError(f"the fixed and frozen values break {row.origin}",
                                         conflict=[row.origin, *pinned])
         keeps = self.choice.keeps_previous
-        if self.targets or not (keeps and not self.violated):
-            self.W = self.initial_witness()
-            if self.W is None and self.exact_kind:
+        if self.targets or not (keeps and not p.violated):
+            self.witnesses.current = self.witnesses.initial()
+            if self.witnesses.current is None and self.witnesses.exact_kind:
                 self._no_witness()
             rng = random.Random(self.strategy.seed)
             closest = get_value("closest")
             for i, x in self.targets.items():
                 self.assign(i, self.pick(i, rng, closest, x))
-            self.keys = order_keys(self.model, self.strategy.order)
-            if keeps and self.W is not None:
+            p.keys = order_keys(self.model, self.strategy.order)
+            if keeps and self.witnesses.current is not None:
                 self._walk_changes(rng)
             else:
                 self._walk_all(rng)
         return self.finish()
 
+    def assign(self, i: int, x: Fraction) -> None:
+        self.placement.place(i, x)
+        self.oracle.place(i, x)
+
+    def pick(self, i: int, rng: random.Random, choice: ValueChoice,
+             prev: Fraction) -> Fraction:
+        """``i``'s value by ``choice`` on bounds that make it exact, proven attainable."""
+        oracle, witnesses = self.oracle, self.witnesses
+        lo, hi = oracle.bounds[i]
+        W = witnesses.current
+        radius: int | None = None
+        if not oracle.exact and not all(witnesses.cheap(i, x)
+                                        for x in choice.needs(lo, hi, prev)):
+            if witnesses.exact_kind and W is not None:
+                (lo, hi), radius = oracle.refine(i, prev, choice, witnesses)
+            elif W is not None:
+                lo, hi = oracle.outer_local(i)
+            else:
+                lo, hi = oracle.component(i, W)
+        x = choice.choose(lo, hi, prev, rng)
+        W = witnesses.current
+        if W is not None and witnesses.tol and x in (lo, hi) and abs(x - W[i]) <= witnesses.tol:
+            x = W[i]  # a float end: the same value to the backend, and exact
+        if W is None:
+            return x  # no witness (an outer backend): carry on unproven, the final check decides
+        if witnesses.attain(i, x, radius, inside=radius is not None and witnesses.exact_kind):
+            return x
+        return witnesses.nudge(i, x)
+
     def _walk_all(self, rng: random.Random) -> None:
         """Every free variable in the strategy's order gets its value by the choice."""
+        p = self.placement
         keeps = self.choice.keeps_previous
-        for i in sorted(range(len(self.names)), key=self.keys.__getitem__):
-            if not self._free(i):
+        for i in sorted(range(len(p.names)), key=p.keys.__getitem__):
+            if not p.free(i):
                 continue
-            if keeps and not self.violated:
+            if keeps and not p.violated:
                 break  # the shortcut: every remaining previous value is kept
-            self.assign(i, self.pick(i, rng, self.choice, self.prev[i]))
+            self.assign(i, self.pick(i, rng, self.choice, p.previous[i]))
 
     def _walk_changes(self, rng: random.Random) -> None:
         """The walk of a choice that keeps a feasible previous value (``closest``), visiting
@@ -599,68 +689,73 @@ class _Run:
         only changes at free variables, after the ones placed). Such a variable is placed
         by the walk passing it (``upto``): it is fixed for the neighbourhoods after it.
         """
-        W = self.W
+        p, oracle = self.placement, self.oracle
+        W = self.witnesses.current
         assert W is not None
-        prev, keys = self.prev, self.keys
-        self.heap = [(keys[i], i) for i, (w, p) in enumerate(zip(W, prev, strict=True))
-                     if w is not p and w != p and self._free(i)]
+        prev, keys = p.previous, p.keys
+        self.heap = [(keys[i], i) for i, (w, x) in enumerate(zip(W, prev, strict=True))
+                     if w is not x and w != x and p.free(i)]
         heapq.heapify(self.heap)
-        if self.exact_D:  # exact for the assignment so far: until the walk places one
-            first = min((keys[i] for i in range(len(keys)) if self._free(i)), default=None)
-        while self.heap and self.violated:
+        self.witnesses.moved = self._witness_moved
+        if oracle.exact:  # exact for the assignment so far: until the walk places one
+            first = min((keys[i] for i in range(len(keys)) if p.free(i)), default=None)
+        while self.heap and p.violated:
             key, i = heapq.heappop(self.heap)
-            W = self.W
+            W = self.witnesses.current
             assert W is not None
-            if not self._free(i) or W[i] == prev[i]:
+            if not p.free(i) or W[i] == prev[i]:
                 continue
-            if self.exact_D and key != first:
-                self.exact_D = False  # the walk placed the variables before it
-            self.upto = key
+            if oracle.exact and key != first:
+                oracle.exact = False  # the walk placed the variables before it
+            p.upto = key
             self.assign(i, self.pick(i, rng, self.choice, prev[i]))
         self.heap = None
 
-    def _moved_witness(self, where: Iterable[int]) -> None:
+    def _witness_moved(self, where: Iterable[int]) -> None:
         """``W`` changed at ``where``: the walk visits the free ones that now differ."""
-        if self.heap is None or self.W is None:
+        W, p = self.witnesses.current, self.placement
+        if self.heap is None or W is None:
             return
-        W, prev = self.W, self.prev
         for v in where:
-            if W[v] != prev[v] and self._free(v):
-                heapq.heappush(self.heap, (self.keys[v], v))
+            if W[v] != p.previous[v] and p.free(v):
+                heapq.heappush(self.heap, (p.keys[v], v))
 
     def _no_witness(self) -> None:
-        fixed = {self.names[i]: x for i, x in self.assigned.items()}
-        res = self.backend.feasible(self.system, fixed)
+        p = self.placement
+        fixed = {p.names[i]: x for i, x in p.placed.items()}
+        res = self.backend.feasible(p.system, fixed)
         if res.status is Status.INFEASIBLE:
             raise InconsistentError("the constraints with the frozen and fixed values are "
                                     "inconsistent", conflict=res.conflict)
         if res.witness is not None:
-            W = [Fraction(res.witness[n]) for n in self.names]
-            if not evaluate(self.system, dict(zip(self.names, W, strict=True))):
-                self.W = W
+            W = [Fraction(res.witness[n]) for n in p.names]
+            if not evaluate(p.system, dict(zip(p.names, W, strict=True))):
+                self.witnesses.current = W
 
     def finish(self) -> Solution:
-        T = self.T
-        changed = [i for i, (x, p) in enumerate(zip(T, self.prev, strict=True))
-                   if x is not p and x != p]
+        """The exact check of every row a changed variable is in; the new model."""
+        p = self.placement
+        changed = p.changed()
         rows = set(self.checked)
         for i in changed:
-            rows.update(self.g.var_rows[i])
-        if any(self._broken(r, T) for r in rows):
+            rows.update(p.graph.var_rows[i])
+        if any(p.broken(r, p.tentative) for r in rows):
             self._broken_result(sorted(rows))
-        names = [self.names[i] for i in changed]
-        new = self.model.with_assignment({n: T[self.index[n]] for n in names}, keep_system=True)
+        names = [p.names[i] for i in changed]
+        new = self.model.with_assignment({p.names[i]: p.tentative[i] for i in changed},
+                                         keep_system=True)
         carry_order(self.model, new, self.strategy.order, {n.rpartition(".")[0] for n in names})
         return Solution(new, tuple(names))
 
     def _broken_result(self, rows: list[int]) -> NoReturn:
-        sub = LinearSystem(self.system.variables, tuple(self.system.rows[r] for r in rows))
-        worst = evaluate(sub, dict(zip(self.names, self.T, strict=True)))[0]
-        row = next(r for r in rows if self.system.rows[r].origin == worst.origin)
-        culprits = [i for i in self.g.row_vars[row] if i not in self.pins] or \
-            list(self.g.row_vars[row])
-        self.dead_end(culprits[-1], f"{worst.origin} is broken by "
-                      f"{fraction_text(worst.amount)}")
+        p = self.placement
+        sub = LinearSystem(p.system.variables, tuple(p.system.rows[r] for r in rows))
+        worst = evaluate(sub, dict(zip(p.names, p.tentative, strict=True)))[0]
+        row = next(r for r in rows if p.system.rows[r].origin == worst.origin)
+        culprits = [i for i in p.graph.row_vars[row] if i not in p.pins] or \
+            list(p.graph.row_vars[row])
+        _dead_end(self.backend, p.system, p.names[culprits[-1]],
+                  f"{worst.origin} is broken by {fraction_text(worst.amount)}")
 
 
 def resolve(model: Model, strategy: Strategy | None = None,
@@ -717,8 +812,8 @@ def resolve(model: Model, strategy: Strategy | None = None,
         The backend cannot be used for this model.
     """
     b = backend_for(backend, model)
-    run = _Run(model, strategy or model.strategy, b, _bounder(bounder, b), dict(fixed or {}),
-               dict(targets or {}), domains, suspects)
+    run = _Walk(model, strategy or model.strategy, b, _bounder(bounder, b), dict(fixed or {}),
+                dict(targets or {}), domains, suspects)
     return run.run()
 
 
