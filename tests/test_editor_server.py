@@ -445,23 +445,40 @@ def test_save_as_rules(client: TestClient, smile: Path, tmp_path: Path) -> None:
 
 # --- recovery -----------------------------------------------------------------------------------
 
-def test_recovery_file_follows_unsaved_changes(client: TestClient, smile: Path) -> None:
+def test_recovery_file_follows_unsaved_changes(smile: Path) -> None:
     rec = recovery_path(smile)
     assert rec.name == ".smile.json.fesinc-recovery.json"
     assert not rec.exists()
-    call(client, "move", cp="ly1", v="0.5")
-    assert rec.is_file()
-    assert fesinc.load(rec).cp["ly1"].v == Fraction("0.5")
-    assert fesinc.load(smile).cp["ly1"].v == Fraction("0.6"), "the original is untouched"
-    call(client, "save")
-    assert not rec.exists()
+    editor = Editor.open(smile)
+    with client_for(editor) as client:
+        call(client, "move", cp="ly1", v="0.5")
+        assert editor.recovery.flush()  # written in the background, a moment after
+        assert rec.is_file()
+        assert fesinc.load(rec).cp["ly1"].v == Fraction("0.5")
+        assert fesinc.load(smile).cp["ly1"].v == Fraction("0.6"), "the original is untouched"
+        call(client, "save")
+        assert editor.recovery.flush()
+        assert not rec.exists()
+
+
+def test_the_recovery_file_is_written_once_for_quick_edits(smile: Path) -> None:
+    editor = Editor.open(smile)
+    editor.recovery.delay = 60.0  # a long quiet time: nothing is written until flushed
+    for v in ("0.5", "0.45", "0.4"):
+        assert editor.run("move", {"cp": "ly1", "v": v})[0] == 200
+    assert not recovery_path(smile).exists()
+    assert editor.recovery.flush()
+    assert fesinc.load(recovery_path(smile)).cp["ly1"].v == Fraction("0.4")
 
 
 def test_recovery_is_offered_after_a_crash(smile: Path) -> None:
-    with client_for(Editor.open(smile)) as c:
+    editor = Editor.open(smile)
+    with client_for(editor) as c:
         call(c, "move", cp="ly1", v="0.5")
+    assert editor.recovery.flush()
     # the server died without saving: the next run finds the changes
-    with client_for(Editor.open(smile)) as c:
+    reopened = Editor.open(smile)
+    with client_for(reopened) as c:
         s = state(c)
         assert s["recovery"] is not None and not s["dirty"]
         status, out = call(c, "move", cp="ly1", v="0.4")
@@ -472,18 +489,23 @@ def test_recovery_is_offered_after_a_crash(smile: Path) -> None:
         ly1 = next(x for x in out["state"]["cps"] if x["id"] == "ly1")
         assert ly1["v_text"] == "0.5"
         assert call(c, "save")[0] == 200
+    assert reopened.recovery.flush()
     assert not recovery_path(smile).exists()
     assert fesinc.load(smile).cp["ly1"].v == Fraction("0.5")
 
 
 def test_recovery_can_be_discarded(smile: Path) -> None:
-    with client_for(Editor.open(smile)) as c:
+    editor = Editor.open(smile)
+    with client_for(editor) as c:
         call(c, "move", cp="ly1", v="0.5")
-    with client_for(Editor.open(smile)) as c:
+    assert editor.recovery.flush()
+    reopened = Editor.open(smile)
+    with client_for(reopened) as c:
         status, out = call(c, "restore", accept=False)
         assert status == 200 and not out["state"]["dirty"]
         ly1 = next(x for x in out["state"]["cps"] if x["id"] == "ly1")
         assert ly1["v_text"] == "0.6"
+    assert reopened.recovery.flush()
     assert not recovery_path(smile).exists()
     with client_for(Editor.open(smile)) as c:
         assert state(c)["recovery"] is None

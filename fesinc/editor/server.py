@@ -1,10 +1,10 @@
 """The editor's web server: a JSON API over one editing :class:`~fesinc.session.Session`.
 
 The page (``static/``) keeps no state of its own that matters: every answer of
-the API carries the whole editing state (the animation, its domains, the
-constraints as sentences, undo/redo availability...), and the page redraws from
-it after every call, so a refused or failed operation can never leave the page
-and the session disagreeing.
+the API carries the editing state (the animation, its domains, the constraints as
+sentences, undo/redo availability...), as a delta from the page's version, and the
+page redraws from it after every call, so a refused or failed operation can never
+leave the page and the session disagreeing.
 
 Security (the server drives files on the user's disk, so a web page elsewhere
 must not be able to reach it):
@@ -27,8 +27,13 @@ shape) and a JSON object nested at most :data:`MAX_DEPTH` deep with at most
 session lock is taken: the lock is held only for the operation itself.
 
 Unsaved changes are written after every change to a recovery file beside the
-original (:func:`recovery_path`), removed on save, and offered back when the
-same file is opened again.
+original (:func:`recovery_path`), in the background a moment after the last change
+(:mod:`fesinc.editor.recovery`), removed on save, and offered back when the same file
+is opened again.
+
+Every answer carries the state after the operation, as a delta from the version the
+page holds (:mod:`fesinc.editor.delta`; the page says which in ``X-Fesinc-Since``), or
+whole on the first load and for a version the server no longer keeps.
 """
 
 from __future__ import annotations
@@ -56,9 +61,9 @@ from starlette.types import ASGIApp, Receive, Scope, Send
 from fesinc import blocks
 from fesinc.api import domains as fesinc_domains
 from fesinc.editor.delta import Sent, delta
+from fesinc.editor.recovery import RecoveryWriter
 from fesinc.editor.snapshot import StateBuilder, float_of, strategy_lists, text_of
 from fesinc.errors import FesincError, FormatError, InconsistentError, ModelError
-from fesinc.io.atomic import atomic_write
 from fesinc.io.jsonformat import (
     audio_file,
     constraint_from_json,
@@ -302,6 +307,7 @@ class Editor:
         self.offer_error: str | None = None
         self.offer_older = False
         self._why_cache: tuple[Model, Any] | None = None  # certified domains of one model
+        self.recovery = RecoveryWriter()
         self._builder = StateBuilder()
         self._sent = Sent()  # the last states sent, by version (deltas are made from them)
         if origin is not None:
@@ -376,14 +382,12 @@ class Editor:
         return bool(self.session.dirty or self.restored)
 
     def _sync_recovery(self) -> None:
-        """Keep the recovery file equal to the unsaved animation (or absent when saved)."""
+        """Keep the recovery file equal to the unsaved animation (or absent when saved), in
+        the background (:class:`~fesinc.editor.recovery.RecoveryWriter`)."""
         if self.session.path is None or self.offer is not None:
             return
-        rec = recovery_path(self.session.path)
-        if self.dirty:
-            atomic_write(rec, dumps(self.session.model))
-        else:
-            rec.unlink(missing_ok=True)
+        self.recovery.put(recovery_path(self.session.path),
+                          self.session.model if self.dirty else None)
 
     def restore(self, body: dict[str, Any]) -> dict[str, Any] | None:
         """Take the recovered animation (``accept: true``) or throw it away."""
@@ -907,7 +911,7 @@ class Editor:
             "recovery": ({"time": self.offer_time, "cps": len(self.offer.control_points),
                           "file_newer": self.offer_older}
                          if self.offer is not None else None),
-            "notice": self.offer_error,
+            "notice": self.offer_error or self.recovery.error,
         }
 
     def update(self, since: int | None) -> dict[str, Any]:
@@ -1118,8 +1122,12 @@ class LocalServer:
         return f"http://127.0.0.1:{self.port}/?token={self.token}"
 
     def serve(self) -> None:
-        """Serve in the calling thread until interrupted (Ctrl+C)."""
-        self.server.run(sockets=[self.socket])
+        """Serve in the calling thread until interrupted (Ctrl+C); the recovery file is
+        then brought up to date."""
+        try:
+            self.server.run(sockets=[self.socket])
+        finally:
+            self.editor.recovery.flush()
 
     def start(self, timeout: float = 10.0) -> LocalServer:
         """Serve in a background thread; return once the server is listening."""
