@@ -34,7 +34,6 @@ def scene(browser: Any, tmp_path: Path) -> Iterator[Running]:  # noqa: F811
     path = tmp_path / "scene.json"
     shutil.copy(EXAMPLES / "scene.json", path)
     running = Running(browser, path, width=1600, height=960)
-    running.page.evaluate("window.fesincEditor.setLivePatience(60000)")
     try:
         yield running
         assert running.errors == []

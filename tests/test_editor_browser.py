@@ -159,6 +159,7 @@ def test_drag_refuse_undo_save_reload(run: Running, smile: Path) -> None:
     moved = {k for k, v in cps(after).items() if cps(before)[k] != v} - {"ly1"}
     assert moved, "the strategy re-solved other control points"
     assert after["dirty"]
+    assert run.server.editor.recovery.flush()  # written in the background
     assert recovery_path(smile).is_file()
 
     # save: the file on disk passes `fesinc check`
@@ -170,6 +171,7 @@ def test_drag_refuse_undo_save_reload(run: Running, smile: Path) -> None:
     from fesinc.cli import app
     result = CliRunner().invoke(app, ["check", str(smile)])
     assert result.exit_code == 0, result.output
+    assert run.server.editor.recovery.flush()
     assert not recovery_path(smile).exists()
 
     # a contradictory constraint: refused, the conflict shown on the curves
@@ -207,7 +209,6 @@ def test_drag_refuse_undo_save_reload(run: Running, smile: Path) -> None:
 
 def test_live_re_solve_while_dragging_agrees_with_the_release(run: Running) -> None:
     page = run.page
-    page.evaluate("window.fesincEditor.setLivePatience(60000)")  # a loaded CI machine is slow
     x, y = run.cp_xy("ly1")
     ry = run.cp_xy("ry1")[1]
     page.mouse.move(x, y)
@@ -238,11 +239,16 @@ def test_shift_drag_in_time_stays_inside_the_time_domain(run: Running) -> None:
         page.mouse.move(x + 40 * k, y + 3)
     x_drag, y_drag = run.cp_xy("ly2")
     assert abs(x_drag - (bar["x"] + bar["width"])) < 1.5
-    assert abs(y_drag - y) < 0.5, "shift keeps the value"
     run.do(page.mouse.up)
     page.keyboard.up("Shift")
     ly2 = next(c for c in run.state()["cps"] if c["id"] == "ly2")
     assert Fraction(ly2["t_text"]) == Fraction(thi_text)
+    # shift sends the time only; at the end of its time domain the constraints move the
+    # value too, and the live preview showed it before the release (issue 12)
+    x_end, y_end = run.cp_xy("ly2")
+    assert abs(x_end - x_drag) < 0.5 and abs(y_end - y_drag) < 0.5
+    assert ly2["v_text"] != st["cps"][[c["id"] for c in st["cps"]].index("ly2")]["v_text"]
+    assert abs(y_drag - y) > 1, "the preview showed the value the release gives"
 
 
 def test_freeze_by_alt_click_and_inspector(run: Running) -> None:
@@ -265,7 +271,6 @@ def test_screenshots_of_the_scene(browser: Any, tmp_path: Path) -> None:
     run = Running(browser, scene, width=1600, height=960)
     page = run.page
     try:
-        page.evaluate("window.fesincEditor.setLivePatience(60000)")
         page.evaluate("window.fesincEditor.zoomTo(-0.05, 5.2)")
         page.evaluate("window.fesincEditor.setPlayhead(1.2)")
         page.locator("#cp-s1_ly2").click()

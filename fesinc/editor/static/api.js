@@ -1,11 +1,41 @@
 /* Talking to the server: one queue of calls (answered in order), the token, and the
- * page's busy / answered-calls markers (the browser tests wait on them). */
+ * page's busy / answered-calls markers (the browser tests wait on them).
+ *
+ * The page holds the last state the server sent; every edit says which version that is
+ * (X-Fesinc-Since) and is answered with the delta from it (delta.js applies it), or with
+ * the whole state when the server no longer has that version. A delta that does not fit
+ * the held state makes the page ask for the whole state. */
+
+import { applyDelta } from "./delta.js";
 
 const TOKEN = new URLSearchParams(location.search).get("token") || "";
 const HEADERS = { "Content-Type": "application/json", "X-Fesinc-Token": TOKEN };
 
-let queue = Promise.resolve(), pending = 0, calls = 0;
+let queue = Promise.resolve(), pending = 0, calls = 0, held = null;
 const hooks = { state: () => {}, lost: () => {}, refused: () => {} };
+
+/** The size of the last answers that carried a state or a delta: {op, bytes, delta}. */
+export const traffic = [];
+function note(op, res, text, isDelta) {
+  traffic.push({ op, bytes: +(res.headers.get("content-length") || text.length), delta: isDelta });
+  if (traffic.length > 500) traffic.shift();
+}
+
+async function whole() {
+  const res = await fetch("/api/state", { headers: { "X-Fesinc-Token": TOKEN } });
+  const text = await res.text();
+  note("state", res, text, false);
+  return JSON.parse(text);
+}
+
+/** The state an answer leads to: its whole `state`, or its `delta` applied to the held one
+ *  (the whole state fetched when it does not fit); null when nothing changed. */
+async function stateOf(data) {
+  if (data.state && data.state.version !== undefined) return data.state;
+  if (!data.delta) return null;
+  if (held && data.delta.changes === null && data.delta.version === held.version) return null;
+  try { return applyDelta(held, data.delta); } catch (e) { return whole(); }
+}
 
 export const token = () => TOKEN;
 export const idle = () => queue;
@@ -21,14 +51,16 @@ export function api(op, body) {
     pending++; document.body.dataset.busy = "1";
     try {
       const get = op === "state";
+      const headers = held && !get ? { ...HEADERS, "X-Fesinc-Since": String(held.version) } : HEADERS;
       const res = await fetch(get ? "/api/state" : `/api/${op}`, {
-        method: get ? "GET" : "POST", headers: HEADERS,
+        method: get ? "GET" : "POST", headers,
         body: get ? undefined : JSON.stringify(body || {}),
       });
-      let data;
-      try { data = await res.json(); } catch (e) { data = { error: `the editor answered ${res.status}` }; }
-      const st = get ? data : data.state;
-      if (st && st.version !== undefined) hooks.state(st);
+      let data, text = "";
+      try { text = await res.text(); data = JSON.parse(text); } catch (e) { data = { error: `the editor answered ${res.status}` }; }
+      if (get || data.state || data.delta) note(op, res, text, !!data.delta);
+      const st = await stateOf(get ? { state: data } : data);
+      if (st) { held = st; hooks.state(st); }
       if (res.status === 403) hooks.refused(data.error || "refused by the editor");
       return { status: res.status, data };
     } catch (e) {
@@ -53,12 +85,16 @@ export async function ask(op, body) {
   } catch (e) { return null; }
 }
 
-/** The state if it changed since `version` (another tab's edit), else null. */
-export async function poll(version) {
+/** Take another tab's edits: the state if it changed since the held one (its delta
+ *  applied), drawn when `accept()` still says so when it arrives (no call in flight). */
+export async function poll(accept) {
+  if (!held || pending) return;
   try {
-    const res = await fetch(`/api/state?since=${version}`, { headers: { "X-Fesinc-Token": TOKEN } });
-    if (!res.ok) return null;
+    const res = await fetch(`/api/state?since=${held.version}`, { headers: { "X-Fesinc-Token": TOKEN } });
+    if (!res.ok) return;
     const data = await res.json();
-    return data.unchanged || data.version === undefined ? null : data;
-  } catch (e) { return null; }
+    if (data.unchanged || pending || !accept()) return;
+    const st = await stateOf(data.delta ? data : { state: data });
+    if (st && !pending && accept()) { held = st; hooks.state(st); }
+  } catch (e) { /* the next poll tries again */ }
 }

@@ -12,7 +12,7 @@
  */
 import { ui, takeState, selectOnly } from "./ui.js";
 import { mismatches, bound } from "./state.js";
-import { api, ask as askServer, poll, onAnswers, idle, busy, token } from "./api.js";
+import { api, ask as askServer, poll, onAnswers, idle, busy, token, traffic } from "./api.js";
 import { clampTo, clampShift, frameText, pastePoints, inBox } from "./timing.js";
 import * as score from "./score.js";
 import { render, tx, xt, vy, yv, svgPoint, laneAt, param, fit, zoomAt, clampView, frameTimes, LABEL_W, PAD, isShown, vrange, updatePlayhead } from "./score.js";
@@ -21,6 +21,7 @@ import { status, act } from "./panels.js";
 import { drawFace, loadAudio, syncAudio, audioTime } from "./preview.js";
 import { load3d, draw3d, weights } from "./preview3d.js";
 import { actionFor } from "./keymap.js";
+import { previews, dragBody as liveBody } from "./live.js";
 
 const $ = (id) => document.getElementById(id);
 const fps = () => ui.S.fps;
@@ -66,30 +67,10 @@ async function edit(op, body, done) {
 }
 
 // ---------------------------------------------------------------- live re-solve of a drag
-let previewBusy = false;
-api.livePatience = 400;  // ms: a slower preview turns the live view off for that drag
-function dragBody(d) {
-  const c = ui.cpById.get(d.id), body = { cp: d.id };
-  if (d.tText !== c.t_text) body.t = d.tText;
-  if (d.vText !== c.v_text) body.v = d.vText;
-  return body;
-}
-const dragKey = (d) => { const b = dragBody(d); return `${b.t ?? ""}|${b.v ?? ""}`; };
-async function requestPreview() {
-  const d = ui.drag;
-  if (!d || !d.moved || d.slow || previewBusy || !$("live").checked) return;
-  const body = dragBody(d), key = dragKey(d);
-  if (key === d.previewKey) return;
-  if (body.t === undefined && body.v === undefined) { d.preview = null; d.previewKey = key; render(); return; }
-  previewBusy = true;
-  const started = performance.now();
-  const data = await askServer("preview", body);
-  previewBusy = false;
-  if (ui.drag !== d) return;  // released meanwhile: the real answer will come
-  if (performance.now() - started > api.livePatience) { d.slow = true; d.preview = null; render(); return; }
-  if (data) { d.preview = data.preview; d.previewKey = key; render(); }
-  requestPreview();
-}
+const live = previews({ ask: (body) => askServer("preview", body), drag: () => ui.drag,
+  point: (id) => ui.cpById.get(id), shown: render, enabled: () => $("live").checked, times: ui.timings.preview });
+const dragBody = (d) => liveBody(d, ui.cpById.get(d.id));
+const requestPreview = live.request;
 
 // ---------------------------------------------------------------- selection
 function selectIds(ids) {
@@ -655,18 +636,16 @@ Object.assign(act, { edit, render, toggleFreeze, deleteSelection, typedMove, sel
 // Another tab on the same editor may have changed the state: poll cheaply when idle.
 setInterval(async () => {
   if (!ui.S || busy() || ui.drag || ui.group || document.hidden) return;
-  const st = await poll(ui.S.version);
-  if (st && !busy() && !ui.drag && !ui.group) { takeState(st); document.body.dataset.version = String(st.version); panels.panels(); render(); }
+  await poll(() => !ui.drag && !ui.group);
 }, 2000);
 
 window.fesincEditor = {
   state: () => ui.S, idle, select: pick, selection: () => [...ui.selection].sort(), setPlayhead,
   playhead: () => ui.playhead,
-  setLivePatience: (ms) => { api.livePatience = ms; },
   // true when the live re-solve shows the dragged point's current position, and a group
   // drag knows its domains
-  previewSettled: () => (!ui.drag || (!previewBusy && (ui.drag.slow || ui.drag.previewKey === dragKey(ui.drag)))) &&
-    (!ui.group || ui.group.pending === 0),
+  previewSettled: () => live.settled() && (!ui.group || ui.group.pending === 0),
+  traffic: () => traffic,
   zoomTo: (t0, t1) => { ui.view.t0 = t0; ui.view.t1 = t1; clampView(); render(); },
   timings: () => ui.timings, lastRender: () => ui.lastRender, morphs: () => weights.now,
   debug: () => JSON.stringify({ drag: ui.drag, group: ui.group, laneH: ui.laneH, width: ui.width, pan: ui.pan }),

@@ -5,6 +5,7 @@
 import { ui } from "./ui.js";
 import { bound } from "./state.js";
 import { valueAt, tickStep, valueTicks } from "./timing.js";
+import { draggedAt } from "./live.js";
 
 const NS = "http://www.w3.org/2000/svg";
 export const LABEL_W = 150, RULER_H = 34, WAVE_H = 34, PAD = 12, RIGHT = 16;
@@ -116,7 +117,7 @@ export function lanePoints(pname) {
   const pv = d.preview || {};
   let changed = false;
   const out = list.map((c) => {
-    if (c.id === d.id) { changed = true; return { ...c, t: d.t, v: d.v }; }
+    if (c.id === d.id) { changed = true; return { ...c, ...draggedAt(d, c) }; }
     const p = pv[c.id];
     if (p) { changed = true; return { ...c, t: p[0], v: p[1], previewed: true }; }
     return c;
@@ -333,9 +334,9 @@ function tip(g, x, y, text, id) {
 }
 
 function drawDragTip(g) {
-  const d = ui.drag, c = ui.cpById.get(d.id);
-  const x = tx(d.t), y = vy(c.parameter, d.v);
-  tip(g, x, y, `t ${fmt(d.t)}  v ${fmt(d.v)}${d.limitT || d.limitV ? "  ⟂ domain end" : ""}`, "drag-tip");
+  const d = ui.drag, c = ui.cpById.get(d.id), at = draggedAt(d, c);
+  const x = tx(at.t), y = vy(c.parameter, at.v);
+  tip(g, x, y, `t ${fmt(at.t)}  v ${fmt(at.v)}${d.limitT || d.limitV ? "  ⟂ domain end" : ""}`, "drag-tip");
   if (d.limitT) el("line", { x1: x, x2: x, y1: y - 14, y2: y + 14, stroke: "#ff5f5f", "stroke-width": 2 }, g);
   if (d.limitV) el("line", { x1: x - 14, x2: x + 14, y1: y, y2: y, stroke: "#ff5f5f", "stroke-width": 2 }, g);
 }

@@ -25,7 +25,7 @@ export const ui = {
   keymap: "default",
   character: null,                           // the preview face's character (null: the first)
   lastDown: null,                            // {time, x, y} of the last background press (double-click)
-  timings: { feedback: [], redraw: [] },     // page-side ms: pointer move -> drawn, release -> redrawn
+  timings: { feedback: [], redraw: [], preview: [] },  // page-side ms: pointer move -> drawn, release -> redrawn, preview round trips
 };
 
 /** Take a new state from the server and rebuild the indexes; drop what no longer exists. */

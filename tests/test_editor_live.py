@@ -1,0 +1,103 @@
+"""The editor's live protocol in real headless Chromium (issue 12), on generated scenes of
+1000 and 4000 points: an update is a delta in proportion to the change, the live preview
+shows the dragged point where the release puts it and never switches itself off, and
+the page-side timings are printed (preview round trip, release -> redrawn, bytes per
+update). Timings are printed, not asserted: they depend on the machine and on the engine.
+"""
+
+from __future__ import annotations
+
+import statistics
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from fesinc.io.jsonformat import save
+from fesinc.testing.scenes import generate_scene
+from tests.test_editor_browser import CHROMIUM, Running, browser  # noqa: F401
+
+pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed")
+
+
+@pytest.fixture(scope="module", params=[1000, 4000], ids=["1000 points", "4000 points"])
+def scene(request: pytest.FixtureRequest, browser: Any,  # noqa: F811
+          tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[int, Running]]:
+    n = int(request.param)
+    path = tmp_path_factory.mktemp("live") / "scene.json"
+    save(generate_scene(n, seed=3), path)
+    run = Running(browser, path, width=1600, height=960)
+    try:
+        yield n, run
+        assert run.errors == []
+    finally:
+        run.close()
+
+
+def p95(xs: list[float]) -> float:
+    return sorted(xs)[min(len(xs) - 1, round(0.95 * (len(xs) - 1)))]
+
+
+def movable(run: Running) -> str:
+    """A point whose time and value domains are both wider than nothing, shown on screen."""
+    point: str = run.page.evaluate("""() => {
+        const S = window.fesincEditor.state(), b = S.domains.bounds;
+        const wide = (v) => b[v] && b[v].lo !== null && b[v].hi !== null && b[v].hi - b[v].lo > 0.05;
+        const shown = (c) => { const e = document.getElementById(`cp-${c.id}`);
+            if (!e) return false; const r = e.getBoundingClientRect();
+            return r.x > 300 && r.x < 1200 && r.y > 80 && r.y < 900; };
+        return S.cps.find((c) => wide(`${c.id}.t`) && wide(`${c.id}.v`) && shown(c)).id;
+    }""")
+    return point
+
+
+def drag(run: Running, point: str, steps: int, dx: float, dy: float) -> dict[str, Any]:
+    """Drag ``point`` by (dx, dy) pixels in ``steps`` pointer moves about 16 ms apart; before
+    the release, wait for the preview of the last position. Returns the preview's position
+    of the dragged point and the state's after the release."""
+    page = run.page
+    x, y = run.cp_xy(point)
+    page.mouse.move(x, y)
+    page.mouse.down()
+    for k in range(1, steps + 1):
+        page.mouse.move(x + dx * k / steps, y + dy * k / steps)
+        page.wait_for_timeout(16)
+    page.wait_for_function("window.fesincEditor.previewSettled()", timeout=120_000)
+    shown = run.cp_xy(point)
+    run.do(page.mouse.up)
+    return {"shown": shown, "released": run.cp_xy(point)}
+
+
+def test_drags_on_the_live_protocol(scene: tuple[int, Running],
+                                    capsys: pytest.CaptureFixture[str]) -> None:
+    n, run = scene
+    page = run.page
+    page.evaluate("() => { const t = window.fesincEditor.timings(); "
+                  "t.preview.length = 0; t.redraw.length = 0; }")
+    first = page.evaluate("window.fesincEditor.traffic()")
+    assert first and not first[0]["delta"], "the first load is a whole state"
+    full = first[0]["bytes"]
+    point = movable(run)
+    moves: list[int] = []
+    for k, (dx, dy) in enumerate([(40, -25), (-30, 0), (0, 30)]):  # diagonal, in time, in value
+        before = len(page.evaluate("window.fesincEditor.traffic()"))
+        where = drag(run, point, 30, dx, dy)
+        sx, sy = where["shown"]
+        rx, ry = where["released"]
+        assert abs(sx - rx) < 0.5 and abs(sy - ry) < 0.5, (k, where)  # preview == release
+        answers = page.evaluate("window.fesincEditor.traffic()")[before:]
+        assert [a["op"] for a in answers] == ["move"] and answers[0]["delta"], answers
+        moves.append(answers[0]["bytes"])
+    t = page.evaluate("window.fesincEditor.timings()")
+    previews, redraws = t["preview"], t["redraw"]
+    # one in flight, the newest position only: a preview answered for each drag, even
+    # when one takes longer than the old 0.4 s patience
+    assert len(previews) >= 3
+    assert max(moves) < full / 50, (moves, full)
+    with capsys.disabled():
+        print(f"\n[editor live] {n} points: preview round trip median "
+              f"{statistics.median(previews):.0f} ms, p95 {p95(previews):.0f} ms "
+              f"({len(previews)} previews over 3 drags of 30 moves); release -> redrawn "
+              f"{', '.join(f'{r:.0f}' for r in redraws)} ms; payload: whole state {full} B, "
+              f"a move's delta {', '.join(map(str, moves))} B")
