@@ -176,3 +176,20 @@ def test_batch_outputs_rebase_a_relative_audio(tmp_path: Path) -> None:
         assert entry["status"] == "done", entry
         for name in names:
             assert load(out / name).audio == "../take.wav", (job, name)
+
+
+def test_batch_variants_use_the_seed_as_fesinc_variants_does(tmp_path: Path) -> None:
+    from fesinc.batch import Options, run_job
+    from fesinc.expressions import variant_seed, variants
+
+    src = EXAMPLES / "scene.json"
+    entry = run_job("variants", str(src), str(tmp_path), Options(count=2, seed=7))
+    assert entry["status"] == "done", entry
+    # the seeds are variant_seed(S, K), not 1..N, and the files are what fesinc variants makes
+    assert entry["result"]["seeds"] == [variant_seed(7, 1), variant_seed(7, 2)]
+    local = [v.model for v in variants(load(src), 2, 7)]
+    made = [load(tmp_path / f"scene.variant-{k}.json") for k in (1, 2)]
+    assert [m.assignment() for m in made] == [m.assignment() for m in local]
+    (tmp_path / "seed0").mkdir()
+    other = run_job("variants", str(src), str(tmp_path / "seed0"), Options(count=2, seed=0))
+    assert other["result"]["seeds"] != entry["result"]["seeds"]
