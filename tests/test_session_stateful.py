@@ -306,27 +306,22 @@ class SessionMachine(RuleBasedStateMachine):
 
     @rule()
     def undo(self) -> None:
-        s = self.session
-        before = snapshot(s)
-        done = s.undo()
-        assert done == bool(self.past)
-        if done:
-            assert snapshot(s)[:2] == self.past[-1][:2], "undo did not give back the state"
-            self.past.pop()
-            self.ahead.append(before)
-        else:
-            assert snapshot(s) == before
+        self._history_step(self.session.undo, self.past, self.ahead)
 
     @rule()
     def redo(self) -> None:
+        self._history_step(self.session.redo, self.ahead, self.past)
+
+    def _history_step(self, step: Any, source: list[tuple[str, ...]],
+                      target: list[tuple[str, ...]]) -> None:
+        """Undo or redo: the state ``source`` expects comes back (model and domains)."""
         s = self.session
         before = snapshot(s)
-        done = s.redo()
-        assert done == bool(self.ahead)
+        done = step()
+        assert done == bool(source)
         if done:
-            assert snapshot(s)[:2] == self.ahead[-1][:2], "redo did not give back the state"
-            self.ahead.pop()
-            self.past.append(before)
+            assert snapshot(s)[:2] == source.pop()[:2], "undo/redo did not give back the state"
+            target.append(before)
         else:
             assert snapshot(s) == before
 

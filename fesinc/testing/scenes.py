@@ -12,8 +12,13 @@ model is returned), so the scene is consistent by construction.
 
 from __future__ import annotations
 
+import math
+import os
 import random
+from dataclasses import replace
 from fractions import Fraction
+from functools import cache
+from typing import TYPE_CHECKING
 
 from fesinc.model.animation import ControlPoint, Model, Parameter
 from fesinc.model.constraints import (
@@ -29,8 +34,12 @@ from fesinc.model.constraints import (
 )
 from fesinc.model.interval import Interval
 from fesinc.model.linear import evaluate
+from fesinc.model.numbers import NumberLike, to_fraction
 
-__all__ = ["BENCHMARK_SIZES", "generate_scene"]
+if TYPE_CHECKING:
+    from fesinc.interop.recording import Recording
+
+__all__ = ["BENCHMARK_SIZES", "generate_chain_scene", "generate_scene", "recording_scene"]
 
 BENCHMARK_SIZES = (16, 100, 400, 1000, 4000)
 """The scene sizes the benchmarks use (control points)."""
@@ -63,6 +72,9 @@ class _Builder:
 
     def t(self, cid: str) -> Fraction:
         return self.cps[cid][1]
+
+    def v(self, cid: str) -> Fraction:
+        return self.cps[cid][2]
 
     def add(self, c: Constraint) -> None:
         self.constraints.append(c)
@@ -254,11 +266,255 @@ def generate_scene(n_cps: int, *, seed: int = 0, freezes: bool = True) -> Model:
     if freezes and not b.frozen:  # small scenes: still one freeze, on the first expression
         b.frozen.append(f"{next(iter(b.cps))}.t")
     duration = PERIOD * min(cycle + 1, CYCLES_PER_CHARACTER) + 1
+    return _finish(b, n_cps, characters, duration, f"generated scene ({{cps}} CPs, seed {seed})")
+
+
+def _outward(lo: Fraction, hi: Fraction) -> Interval:
+    """``[lo, hi]`` widened to two decimals (short numbers, still containing both)."""
+    return Interval(Fraction(math.floor(lo * 100), 100), Fraction(math.ceil(hi * 100), 100))
+
+
+def _ratio_interval(r: Fraction) -> Interval:
+    """An interval of short decimals around a positive ratio: ``[0.8 r, 1.25 r]`` widened."""
+    return _outward(r * _f("0.8"), r * _f("1.25"))
+
+
+def _tie(b: _Builder, prefix: str, before: tuple[str, str], now: tuple[str, str]) -> None:
+    """Tie expression ``now`` to the earlier ``before`` (each ``(first CP, peak CP)``) the
+    way the animation satisfies: its rise lasts a ratio of the earlier one's, its peak is
+    a ratio of the earlier peak."""
+    (f0, p0), (f1, p1) = before, now
+    rise = (b.t(p1) - b.t(f1)) / (b.t(p0) - b.t(f0))
+    b.add(RelativeDuration(id=f"{prefix}tempo", interval=_ratio_interval(rise), span=(f1, p1),
+                           relative_to=(f0, p0)))
+    b.add(RelativeValue(id=f"{prefix}level", interval=_ratio_interval(b.v(p1) / b.v(p0)),
+                        cp=p1, p=_f(0), relative_to=p0, q=_f(0)))
+
+
+def generate_chain_scene(n_cps: int, *, seed: int = 0, freezes: bool = False) -> Model:
+    """A consistent long take of about ``n_cps`` CPs whose expressions form one chain.
+
+    One character's cycles of smile, blink, brow raise and blink (as in
+    :func:`generate_scene`, 40 CPs per 4-second cycle) follow each other over the whole
+    take, however long: each expression starts a duration after the previous one's peak,
+    its rise lasts a ratio of the previous expression's rise (``relative_duration``)
+    and its peak is a ratio of the previous peak (``relative_value``); each is tied the
+    same way to the same expression one cycle back. So the constraint graph is one
+    component from the first CP to the last, the case where domains cost the most
+    (the issue 12 benchmark). With ``freezes``, the first CP's time and every tenth
+    expression's peak value are frozen. Parameters' neutral end points fill what the
+    expressions leave of ``n_cps``.
+
+    Parameters
+    ----------
+    n_cps
+        About how many control points (positive).
+    seed
+        The random seed; the same seed gives the same scene.
+    freezes
+        Freeze a few coordinates (they cut the chain where they sit).
+
+    Returns
+    -------
+    Model
+        A model whose animation satisfies all its constraints.
+
+    Raises
+    ------
+    ValueError
+        ``n_cps`` is not positive.
+
+    Examples
+    --------
+    >>> from fesinc.testing.scenes import generate_chain_scene
+    >>> take = generate_chain_scene(100, seed=1)
+    >>> len(take.control_points), evaluate(take.system, take.assignment())
+    (100, [])
+    """
+    if n_cps < 1:
+        raise ValueError(f"n_cps must be positive, got {n_cps}")
+    b = _Builder(random.Random(seed))
+    done: list[tuple[str, str]] = []  # (first CP, peak CP) of every expression so far
+    cycle = 0
+    while True:
+        for build, tag, at, size in _SCHEDULE:
+            if done and len(b.cps) + size > n_cps:
+                break
+            prefix = f"c0_{tag}{cycle}_"
+            now = build(b, prefix, "c0_", PERIOD * cycle + at + b.jitter())
+            if done:
+                _link(b, f"{prefix}after", done[-1][1], now[0])
+                _tie(b, prefix, done[-1], now)
+            if len(done) >= len(_SCHEDULE):
+                _tie(b, f"{prefix}cycle_", done[-len(_SCHEDULE)], now)
+            if freezes and len(done) % 10 == 0:
+                b.frozen.append(f"{now[1]}.v")
+            done.append(now)
+        else:
+            cycle += 1
+            continue
+        break
+    if freezes:
+        b.frozen.append(f"{next(iter(b.cps))}.t")
+    return _finish(b, n_cps, 1, PERIOD * (cycle + 1) + 1,
+                   f"long take ({{cps}} CPs in one chain, seed {seed})")
+
+
+@cache
+def _read(path: str) -> Recording:
+    """A recording read once per path (recordings are immutable; parsing a take is slow)."""
+    from fesinc.interop import read_recording
+
+    return read_recording(path)
+
+
+def _slice(recording: Recording, seconds: Fraction) -> Recording:
+    """The first ``seconds`` of ``recording`` (every track's samples before that time)."""
+    end = seconds * recording.fps
+    tracks = []
+    for tr in recording.tracks:
+        runs = tuple(r for r in (tuple(x for x in run if x[0] < end) for run in tr.runs) if r)
+        if runs:
+            tracks.append(replace(tr, runs=runs))
+    frames = min(recording.frames, math.ceil(end))
+    return replace(recording, tracks=tuple(tracks), frames=frames)
+
+
+def recording_scene(path: str | os.PathLike[str], seconds: NumberLike | None = None, *,
+                    tolerance: str = "0.5%", on_samples: bool = True,
+                    seed: int = 0) -> Model:
+    """An imported recording with constraints added between its CPs (consistent).
+
+    The take at ``path`` (a Live Link Face CSV or a FAP file, :mod:`fesinc.interop`),
+    cut to its first ``seconds``, is fitted within ``tolerance`` (on the recorded
+    samples by default: the faster fit), then constraints are drawn around what the
+    animation does, as an animator constrains an imported take: durations, speeds and
+    value changes between consecutive CPs of a channel, a few value and time ranges,
+    ratios of consecutive spans, left/right channel pairs kept together in time and in
+    proportion, and some general linear rows across channels. The animation satisfies
+    every one, so the model is consistent; the same arguments give the same model.
+
+    Parameters
+    ----------
+    path
+        The recording.
+    seconds
+        How much of it to import from its start (``None``: all of it).
+    tolerance
+        The fit's tolerance (``"0.5%"`` of each range, or an absolute amount).
+    on_samples
+        Keep every CP on a recorded sample (faster than the default free fit).
+    seed
+        The random seed of the constraints drawn.
+
+    Returns
+    -------
+    Model
+        The imported animation with the constraints (``name`` says how many CPs).
+
+    Examples
+    --------
+    >>> from fesinc.testing.scenes import recording_scene
+    >>> take = recording_scene("tests/data/livelinkface/alex_rom_4.csv", 1)
+    >>> take.constraints != () and evaluate(take.system, take.assignment()) == []
+    True
+    """
+    from fesinc.interop import Tolerance, to_model
+
+    recording = _read(os.fspath(path))
+    if seconds is not None:
+        recording = _slice(recording, to_fraction(seconds, "seconds"))
+    model, _ = to_model(recording, Tolerance.parse(tolerance), on_samples, workers=1)
+    constraints = _recorded_constraints(model, random.Random(seed))
+    out = replace(model, name=f"{model.name} ({len(model.control_points)} CPs, "
+                  f"{len(constraints)} constraints added, seed {seed})",
+                  constraints=tuple(constraints))
+    _check(out, "recording scene")
+    return out
+
+
+def _nearest(cps: tuple[ControlPoint, ...], t: Fraction) -> ControlPoint:
+    return min(cps, key=lambda c: abs(c.t - t))
+
+
+def _recorded_constraints(model: Model, rng: random.Random) -> list[Constraint]:
+    """Constraints around an imported animation's own values (see :func:`recording_scene`)."""
+    out: list[Constraint] = []
+    frame = 1 / model.fps
+    tenth = _f("0.1")
+
+    def cid() -> str:
+        return f"rec{len(out)}"
+
+    by = {p: cps for p, cps in model.cps_by_parameter.items() if cps}
+    names = list(by)
+    for name, cps in by.items():
+        for k, c in enumerate(cps):
+            roll = rng.random()
+            if k + 1 < len(cps):
+                d = cps[k + 1]
+                dt, dv = d.t - c.t, d.v - c.v
+                if roll < 0.25:
+                    hi = None if rng.random() < 0.3 else dt + frame * rng.randint(1, 6)
+                    out.append(Duration(id=cid(), interval=Interval(
+                        max(frame, dt - frame * rng.randint(1, 6)), hi), from_cp=c.id,
+                        to_cp=d.id))
+                elif roll < 0.4:
+                    iv = _outward(dv / dt - abs(dv / dt) / 2 - tenth,
+                                  dv / dt + abs(dv / dt) / 2 + tenth)
+                    if rng.random() < 0.3:
+                        iv = Interval(iv.lo, None) if rng.random() < 0.5 else Interval(None, iv.hi)
+                    out.append(Speed(id=cid(), interval=iv, from_cp=c.id, to_cp=d.id))
+                elif roll < 0.5:
+                    out.append(ValueChange(id=cid(), interval=_outward(dv - tenth / 2,
+                                                                      dv + tenth / 2),
+                                           from_cp=c.id, to_cp=d.id))
+                elif roll < 0.55 and k > 0:
+                    ratio = dt / (c.t - cps[k - 1].t)
+                    out.append(RelativeDuration(id=cid(), interval=_ratio_interval(ratio),
+                                                span=(c.id, d.id),
+                                                relative_to=(cps[k - 1].id, c.id)))
+            roll = rng.random()
+            if roll < 0.04:
+                out.append(ValueRange(id=cid(), interval=_outward(c.v - tenth, c.v + tenth),
+                                      cp=c.id))
+            elif roll < 0.06:
+                out.append(TimeRange(id=cid(), interval=_outward(c.t - tenth, c.t + tenth),
+                                     cp=c.id))
+            elif roll < 0.08 and len(names) > 1:
+                other = _nearest(by[rng.choice([n for n in names if n != name])], c.t)
+                total = c.v + other.v
+                out.append(Linear(id=cid(), interval=_outward(total - tenth, total + tenth),
+                                  terms=((f"{c.id}.v", _f(1)), (f"{other.id}.v", _f(1)))))
+        if name.endswith("Left") and f"{name[:-4]}Right" in by:
+            right = by[f"{name[:-4]}Right"]
+            for c in cps:
+                if rng.random() >= 0.2:
+                    continue
+                r = _nearest(right, c.t)
+                out.append(Duration(id=cid(), interval=_outward(r.t - c.t - tenth,
+                                                               r.t - c.t + tenth),
+                                    from_cp=c.id, to_cp=r.id))
+                if abs(r.v) > _f("0.05") and c.v != 0 and rng.random() < 0.5:
+                    sign = 1 if r.v > 0 else -1
+                    ratio = c.v / r.v
+                    iv = _ratio_interval(ratio) if ratio > 0 else _outward(ratio * _f("1.25"),
+                                                                          ratio * _f("0.8"))
+                    out.append(RelativeValue(id=cid(), interval=iv, cp=c.id, p=_f(0),
+                                             relative_to=r.id, q=_f(0), sign=sign))
+    return out
+
+
+def _finish(b: _Builder, n_cps: int, characters: int, duration: Fraction, name: str) -> Model:
+    """The model of ``b``'s expressions on ``characters`` characters' channels: every
+    parameter that carries an expression gets neutral end points at 0 and ``duration``
+    while ``n_cps`` allows; checked to satisfy every row. ``{cps}`` in ``name`` becomes
+    the number of CPs."""
     params = []
     for c in range(characters):
-        for name in CHANNELS:
-            lo = _f(0) if "eyelid" in name else _f(-1)
-            params.append(Parameter(name=f"c{c}_{name}", lo=lo, hi=_f(1), neutral=_f(0)))
+        for pname in CHANNELS:
+            lo = _f(0) if "eyelid" in pname else _f(-1)
+            params.append(Parameter(name=f"c{c}_{pname}", lo=lo, hi=_f(1), neutral=_f(0)))
     times_of: dict[str, list[Fraction]] = {}  # the expressions' CP times per parameter
     for pn, t, _ in b.cps.values():
         times_of.setdefault(pn, []).append(t)
@@ -271,12 +527,17 @@ def generate_scene(n_cps: int, *, seed: int = 0, freezes: bool = True) -> Model:
             if ok and len(b.cps) < n_cps:
                 b.cp(cid, par.name, t, par.neutral)
     model = Model(
-        name=f"generated scene ({len(b.cps)} CPs, seed {seed})", duration=duration,
+        name=name.format(cps=len(b.cps)), duration=duration,
         fps=_f(25), min_gap=_f("0.04"), parameters=tuple(p for p in params if p.name in times_of),
         control_points=tuple(ControlPoint(id=cid, parameter=par, t=t, v=v)
                              for cid, (par, t, v) in b.cps.items()),
         constraints=tuple(b.constraints), frozen=tuple(b.frozen))
+    _check(model, "generated scene")
+    return model
+
+
+def _check(model: Model, what: str) -> None:
+    """Raise when the animation of ``model`` breaks a row: a bug in the generator."""
     bad = evaluate(model.system, model.assignment())
     if bad:  # a bug in this generator, never a property of the input
-        raise AssertionError(f"generated scene violates {[(v.origin, v.amount) for v in bad]}")
-    return model
+        raise AssertionError(f"{what} violates {[(v.origin, v.amount) for v in bad]}")
