@@ -38,6 +38,7 @@ from __future__ import annotations
 import heapq
 import random
 import weakref
+from collections import deque
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from fractions import Fraction
@@ -59,6 +60,9 @@ BOUNDER = "interval"  # the default outer bounder of neighbourhoods (bounds prop
 OUTER_RADIUS = 3  # neighbourhood of an outer backend's local domains
 SETTLE_ROUNDS = 4  # growth rounds of a group put back to its tentative values
 SETTLE_SIZE = 24  # and its largest size
+PUSH_SIZE = 32  # the most variables a push may move
+INF = float("inf")
+FLOAT_MARGIN = 1e-9  # relative: far beyond a row's rounding error in doubles
 
 
 @dataclass(frozen=True)
@@ -97,6 +101,12 @@ class _Graph:
         self.lo = lo
         self.hi = hi
         self.start: tuple[Callable[[], object], list[Bounds]] | None = None
+        # the rows in floats, for a first look at a row's value (exact only near an end)
+        self.float_rows = [(tuple((i, float(c)) for i, c in r.terms),
+                            -INF if r.lo is None else float(r.lo),
+                            INF if r.hi is None else float(r.hi),
+                            1.0 + sum(abs(float(e)) for e in (r.lo, r.hi) if e is not None))
+                           for r in system.rows]
 
 
 def _graph(system: LinearSystem) -> _Graph:
@@ -170,7 +180,19 @@ class _Placement:
         return i not in self.placed and (self.upto is None or self.keys[i] >= self.upto)
 
     def broken(self, r: int, x: list[Fraction]) -> bool:
-        """Row ``r`` is violated by the values ``x`` (exactly)."""
+        """Row ``r`` is violated by the values ``x`` (exactly: in floats when the value
+        lies clearly inside or outside, far beyond their rounding, else in rationals)."""
+        terms, lo, hi, size = self.graph.float_rows[r]
+        value = 0.0
+        for i, c in terms:
+            term = c * float(x[i])
+            value += term
+            size += abs(term)
+        margin = FLOAT_MARGIN * size
+        if value < lo - margin or value > hi + margin:
+            return True
+        if lo + margin < value < hi - margin:
+            return False
         row = self.system.rows[r]
         return row.violation(row.value(x)) > 0
 
@@ -328,12 +350,14 @@ class _DomainOracle:
         dlo, dhi = self.bounds[i]
         return (dlo if lo is None else lo, dhi if hi is None else hi)
 
-    def tighten(self, ball: Iterable[int], d: Domains) -> None:
-        """Narrow the ball's bounds by valid (outer or exact) domains ``d``."""
+    def tighten(self, ball: Iterable[int], d: Domains, *, outer: bool = False) -> None:
+        """Narrow the ball's bounds by valid (``outer``, or exact) domains ``d``; outer
+        ends widened by their tolerance (a float propagation's end may fall just inside)."""
+        slack = d.tolerance if outer else Fraction(0)
         for v in ball:
             lo, hi = self.ends(d, v)
             dlo, dhi = self.bounds[v]
-            nlo, nhi = max(lo, dlo), min(hi, dhi)
+            nlo, nhi = max(lo - slack, dlo), min(hi + slack, dhi)
             if nlo <= nhi:
                 self.bounds[v] = (nlo, nhi)
 
@@ -348,7 +372,7 @@ class _DomainOracle:
             if not whole:
                 outer = self.ask_outer(self.hood.outer(ball, self.bounds))
                 if outer is not None and not outer.refuted:
-                    self.tighten(ball, outer)
+                    self.tighten(ball, outer, outer=True)
                 lo, hi = self.bounds[i]
                 if all(witnesses.cheap(i, x) for x in choice.needs(lo, hi, prev)):
                     return (lo, hi), radius  # attainable points of a superset: exact
@@ -456,12 +480,13 @@ class _Witnesses:
         """Is ``x`` attainable for ``i`` by what is known, without a solver call?
 
         ``W`` with ``i = x``, and the variables of the rows that breaks put back to their
-        tentative values (a group: synchronised times move together), checked exactly.
+        tentative values (a group: synchronised times move together), or else pushed
+        just far enough to mend them (a chain: an order row's neighbour), checked exactly.
         """
         W = self.current
         if W is None:
             return False
-        return W[i] == x or self._settle(W, i, x)
+        return W[i] == x or self._settle(W, i, x) or self._push(W, i, x)
 
     def _settle(self, W: list[Fraction], i: int, x: Fraction) -> bool:
         """Set ``W[i] = x`` and pull the free variables of the rows that breaks back to
@@ -487,6 +512,39 @@ class _Witnesses:
         if not broken:
             self.moved(old)
             return True
+        for v, y in old.items():
+            W[v] = y
+        return False
+
+    def _push(self, W: list[Fraction], i: int, x: Fraction) -> bool:
+        """Set ``W[i] = x`` and mend every row that breaks by moving one of its free
+        variables (each at most once) just onto the row's violated end, as a drag pushes
+        its neighbours; keep the change when every row of the moved ones holds (exactly),
+        then put back what can go back; undo it otherwise."""
+        p = self.placement
+        graph, rows = p.graph, p.system.rows
+        old = {i: W[i]}
+        W[i] = x
+        queue = deque(r for r in graph.var_rows[i] if p.broken(r, W))
+        while queue:
+            r = queue.popleft()
+            if not p.broken(r, W):
+                continue
+            row = rows[r]
+            u = next((u for u in graph.row_vars[r] if u not in old and p.free(u)), None)
+            if u is None or len(old) >= PUSH_SIZE:
+                break
+            value = row.value(W)
+            end = row.lo if row.lo is not None and value < row.lo else row.hi
+            assert end is not None
+            old[u] = W[u]
+            W[u] += (end - value) / dict(row.terms)[u]
+            queue.extend(graph.var_rows[u])
+        else:
+            if not any(p.broken(r, W) for v in old for r in graph.var_rows[v]):
+                self._pull_back(W, old, i)
+                self.moved(old)
+                return True
         for v, y in old.items():
             W[v] = y
         return False
