@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import statistics
 from collections.abc import Iterator
-from pathlib import Path
 from typing import Any
 
 import pytest
@@ -43,7 +42,8 @@ def movable(run: Running) -> str:
     """A point whose time and value domains are both wider than nothing, shown on screen."""
     point: str = run.page.evaluate("""() => {
         const S = window.fesincEditor.state(), b = S.domains.bounds;
-        const wide = (v) => b[v] && b[v].lo !== null && b[v].hi !== null && b[v].hi - b[v].lo > 0.05;
+        const wide = (v) => b[v] && b[v].lo !== null && b[v].hi !== null &&
+            b[v].hi - b[v].lo > 0.05;
         const shown = (c) => { const e = document.getElementById(`cp-${c.id}`);
             if (!e) return false; const r = e.getBoundingClientRect();
             return r.x > 300 && r.x < 1200 && r.y > 80 && r.y < 900; };
@@ -79,7 +79,8 @@ def test_drags_on_the_live_protocol(scene: tuple[int, Running],
     assert first and not first[0]["delta"], "the first load is a whole state"
     full = first[0]["bytes"]
     point = movable(run)
-    moves: list[int] = []
+    moves: list[dict[str, Any]] = []
+    served: list[float] = []  # the server's share of each preview (its Server-Timing)
     for k, (dx, dy) in enumerate([(40, -25), (-30, 0), (0, 30)]):  # diagonal, in time, in value
         before = len(page.evaluate("window.fesincEditor.traffic()"))
         where = drag(run, point, 30, dx, dy)
@@ -87,17 +88,22 @@ def test_drags_on_the_live_protocol(scene: tuple[int, Running],
         rx, ry = where["released"]
         assert abs(sx - rx) < 0.5 and abs(sy - ry) < 0.5, (k, where)  # preview == release
         answers = page.evaluate("window.fesincEditor.traffic()")[before:]
-        assert [a["op"] for a in answers] == ["move"] and answers[0]["delta"], answers
-        moves.append(answers[0]["bytes"])
+        served += [a["server"] for a in answers if a["op"] == "preview"]
+        states = [a for a in answers if a["op"] in ("move", "state")]  # no whole state
+        assert [a["op"] for a in states] == ["move"] and states[0]["delta"], states
+        moves.append(states[0])
     t = page.evaluate("window.fesincEditor.timings()")
     previews, redraws = t["preview"], t["redraw"]
     # one in flight, the newest position only: a preview answered for each drag, even
     # when one takes longer than the old 0.4 s patience
     assert len(previews) >= 3
-    assert max(moves) < full / 50, (moves, full)
+    assert max(m["bytes"] for m in moves) < full / 50, (moves, full)
+    server = ", ".join(f"{m['server']:.0f}" for m in moves)
+    sizes = ", ".join(str(m["bytes"]) for m in moves)
     with capsys.disabled():
         print(f"\n[editor live] {n} points: preview round trip median "
-              f"{statistics.median(previews):.0f} ms, p95 {p95(previews):.0f} ms "
-              f"({len(previews)} previews over 3 drags of 30 moves); release -> redrawn "
-              f"{', '.join(f'{r:.0f}' for r in redraws)} ms; payload: whole state {full} B, "
-              f"a move's delta {', '.join(map(str, moves))} B")
+              f"{statistics.median(previews):.0f} ms, p95 {p95(previews):.0f} ms, of which "
+              f"the server {statistics.median(served):.0f} ms median ({len(previews)} previews "
+              f"over 3 drags of 30 moves); release -> redrawn "
+              f"{', '.join(f'{r:.0f}' for r in redraws)} ms, of which the server {server} ms; "
+              f"payload: whole state {full} B, a move's delta {sizes} B")

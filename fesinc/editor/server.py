@@ -43,6 +43,7 @@ import hmac
 import secrets
 import socket
 import threading
+import time
 import warnings
 from collections.abc import Awaitable, Callable, Mapping
 from datetime import UTC, datetime
@@ -1039,8 +1040,16 @@ def create_app(editor: Editor, *, token: str, port: int) -> Starlette:
         except RequestError as exc:
             return refuse(exc.status, str(exc))
         since = _version(request.headers.get(SINCE_HEADER))
-        status, out = await run_in_threadpool(editor.run, op, body, since)
-        return JSONResponse(out, status_code=status, headers=SECURITY_HEADERS)
+
+        def timed() -> tuple[int, dict[str, Any], float]:
+            started = time.perf_counter()
+            status, out = editor.run(op, body, since)
+            return status, out, (time.perf_counter() - started) * 1000
+
+        status, out, ms = await run_in_threadpool(timed)
+        # the server's share of the page's round trip (the lock wait included)
+        return JSONResponse(out, status_code=status,
+                            headers={**SECURITY_HEADERS, "Server-Timing": f"run;dur={ms:.1f}"})
 
     async def audio(request: Request) -> Response:
         if editor.audio is None:

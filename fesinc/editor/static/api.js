@@ -14,10 +14,13 @@ const HEADERS = { "Content-Type": "application/json", "X-Fesinc-Token": TOKEN };
 let queue = Promise.resolve(), pending = 0, calls = 0, held = null;
 const hooks = { state: () => {}, lost: () => {}, refused: () => {} };
 
-/** The size of the last answers that carried a state or a delta: {op, bytes, delta}. */
+/** The last answers (states, deltas, previews...): {op, bytes, delta, server} (server: the
+ *  ms the server says it took, its Server-Timing; null when it does not say). */
 export const traffic = [];
 function note(op, res, text, isDelta) {
-  traffic.push({ op, bytes: +(res.headers.get("content-length") || text.length), delta: isDelta });
+  const took = /dur=([\d.]+)/.exec(res.headers.get("server-timing") || "");
+  traffic.push({ op, bytes: +(res.headers.get("content-length") || text.length), delta: isDelta,
+    server: took ? +took[1] : null });
   if (traffic.length > 500) traffic.shift();
 }
 
@@ -81,7 +84,9 @@ export function api(op, body) {
 export async function ask(op, body) {
   try {
     const res = await fetch(`/api/${op}`, { method: "POST", headers: HEADERS, body: JSON.stringify(body) });
-    return res.ok ? await res.json() : null;
+    const text = await res.text();
+    note(op, res, text, false);
+    return res.ok ? JSON.parse(text) : null;
   } catch (e) { return null; }
 }
 

@@ -28,7 +28,7 @@ const fps = () => ui.S.fps;
 const snapFps = () => ($("snap").checked ? fps() : null);
 
 // ---------------------------------------------------------------- answers
-let noticeShown = null;
+let noticeShown = null, editing = 0;  // edits in flight draw their answer once, themselves
 onAnswers({
   state(st) {
     const bad = mismatches(st);
@@ -37,7 +37,7 @@ onAnswers({
     if (!ui.view.fitted) { fit(); ui.view.fitted = true; }
     document.body.dataset.version = String(st.version);
     document.title = `${st.dirty ? "● " : ""}${st.file} — fesinc editor`;
-    panels.panels(); render();
+    if (!editing) { panels.panels(); render(); }
     if (st.recovery) panels.offerRecovery();
     if (st.notice && st.notice !== noticeShown) { noticeShown = st.notice; status(st.notice, "error"); }
     if (st.audio) loadAudio(render);
@@ -47,9 +47,13 @@ onAnswers({
   refused(msg) { status(msg, "error"); },
 });
 
-/** Run an edit; report success or the refusal (with the conflict drawn on the curves). */
-async function edit(op, body, done) {
-  const r = await api(op, body);
+/** Run an edit; report success or the refusal (with the conflict drawn on the curves).
+ *  `settle(r)` runs on the answer before the one redraw (a drag ends there). */
+async function edit(op, body, done, settle) {
+  editing++;
+  let r;
+  try { r = await api(op, body); } finally { editing--; }
+  if (settle) settle(r);
   if (r.status === 200) {
     ui.conflict = null;
     if (done) status(typeof done === "function" ? done(r.data) : done, "ok");
@@ -62,7 +66,7 @@ async function edit(op, body, done) {
   } else if (r.status !== 0 && r.status !== 403) {
     status(r.data.error || `failed (${r.status})`, "error");
   }
-  panels.banner(); panels.whyBox(); render();
+  panels.panels(); panels.banner(); panels.whyBox(); render();
   return r;
 }
 
@@ -214,9 +218,7 @@ async function onPointerUp(ev) {
   ui.selected = d.id;
   if (body.t === undefined && body.v === undefined) { ui.drag = null; render(); return; }
   const released = performance.now();
-  const r = await edit("move", body);
-  ui.drag = null;
-  render(); panels.panels();
+  const r = await edit("move", body, null, () => { ui.drag = null; });
   ui.timings.redraw.push(performance.now() - released);
   if (r.status === 200 && r.data.move) {
     const n = r.data.move.changed.length;
@@ -291,9 +293,7 @@ async function releaseGroup(ev) {
   if (g.d === 0) { ui.group = null; render(); return; }
   const released = performance.now();
   const vars = [...ui.selection].map((x) => `${x}.${g.axis}`);
-  const r = await edit("shift_group", { variables: vars, delta: text });
-  ui.group = null;
-  render(); panels.panels();
+  const r = await edit("shift_group", { variables: vars, delta: text }, null, () => { ui.group = null; });
   ui.timings.redraw.push(performance.now() - released);
   if (r.status === 200) {
     const n = r.data.move.changed.length;

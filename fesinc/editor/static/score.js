@@ -171,13 +171,17 @@ export function render() {
   if (!S) return;
   const started = performance.now();
   const svg = $("score");
+  // every size read before anything is drawn: a read after a change forces a layout
+  const box = $("score-scroll"), scrolled = [box.scrollTop, box.clientHeight || 700];
   ui.width = svg.clientWidth || 900;
   shown = visibleParams();
   laneIdx = new Map(shown.map((p, i) => [p.name, i]));
-  drawRuler();  // first: its height decides the lanes' room
-  const room = ($("score-scroll").clientHeight || 700) - 10;
+  const rulerWas = +($("ruler").getAttribute("height") || rulerHeight());
+  drawRuler();  // first: its height decides the lanes' room (less what it grew by)
+  const room = scrolled[1] - 10 - (rulerHeight() - rulerWas);
   ui.laneH = Math.max(78, Math.min(150, Math.floor(room / Math.max(1, shown.length))));
   const width = ui.width, laneH = ui.laneH, height = shown.length * laneH + 8;
+  const inView = lanesInView(S, laneH, scrolled);
   svg.setAttribute("height", height);
   svg.setAttribute("viewBox", `0 0 ${width} ${height}`);
   svg.textContent = "";
@@ -218,6 +222,7 @@ export function render() {
   const whyCps = new Set(ui.why && ui.why.items ? ui.why.items.flatMap((w) => w.cps) : []);
 
   for (const p of shown) {
+    if (!inView(p.name)) continue;
     const color = colorOf(p.name);
     const g = el("g", { "data-param": p.name }, plot);
     el("line", { class: "neutral", x1: LABEL_W, x2: width, y1: vy(p.name, p.neutral), y2: vy(p.name, p.neutral) }, g);
@@ -254,6 +259,7 @@ export function render() {
   if (ui.group && ui.group.moved && ui.group.domains[ui.group.axis]) drawGroupDomain(plot);
 
   for (const p of shown) {
+    if (!inView(p.name)) continue;
     const color = colorOf(p.name), locked = ui.locked.has(p.name);
     for (const c of lanePoints(p.name)) {
       const x = tx(c.t), y = vy(p.name, c.v);
@@ -293,6 +299,7 @@ export function render() {
   // labels column (drawn last so that it covers panned content): name, value, ticks, S/H/L
   el("rect", { class: "label-bg", x: 0, y: 0, width: LABEL_W, height }, svg);
   shown.forEach((p, i) => {
+    if (!inView(p.name)) return;
     const y = laneTop(i);
     el("rect", { x: 0, y, width: 4, height: laneH, fill: colorOf(p.name) }, svg);
     el("text", { class: "lane-label", x: 12, y: y + 18 }, svg).textContent = p.name;
@@ -324,6 +331,23 @@ export function render() {
   el("line", { class: "playhead", id: "playhead", y1: 0, y2: height }, ph);
   updatePlayhead();
   ui.lastRender = performance.now() - started;
+}
+
+/** Which lanes to draw: on a big scene (more than CULL points) only those in the scrolled
+ *  view and one lane either side (scrolling redraws); on a small one, all of them. */
+const CULL = 400;
+let scrollWired = false, scrollFrame = 0;
+function lanesInView(S, laneH, [top, seen]) {
+  const box = $("score-scroll");
+  if (!scrollWired && box) {
+    scrollWired = true;
+    box.addEventListener("scroll", () => {
+      if (ui.S && ui.S.cps.length > CULL && !scrollFrame) scrollFrame = requestAnimationFrame(() => { scrollFrame = 0; render(); });
+    }, { passive: true });
+  }
+  if (!box || S.cps.length <= CULL) return () => true;
+  const first = Math.floor(top / laneH) - 1, last = Math.ceil((top + seen) / laneH) + 1;
+  return (name) => { const i = laneIdx.get(name); return i >= first && i <= last; };
 }
 
 function tip(g, x, y, text, id) {
