@@ -50,7 +50,7 @@ class ExactRows:
     ``Fraction`` in a Python loop takes about 2 µs).
     """
 
-    def __init__(self, system: LinearSystem) -> None:
+    def __init__(self, system: LinearSystem, previous: ExactRows | None = None) -> None:
         import numpy as np
 
         self.system = system
@@ -61,18 +61,55 @@ class ExactRows:
         np.cumsum(lengths, out=self.indptr[1:])
         self.indices = np.fromiter((i for r in rows for i, _ in r.terms), dtype=np.int64,
                                    count=int(self.indptr[-1]))
-        self.coef = np.array([self.q(c) for r in rows for _, c in r.terms] or [self.q(ZERO)],
-                             dtype=object)[:int(self.indptr[-1])]
-        zero = self.q(ZERO)
         self.has_lo = np.array([r.lo is not None for r in rows], dtype=bool)
         self.has_hi = np.array([r.hi is not None for r in rows], dtype=bool)
+        self.row_index = {id(row): k for k, row in enumerate(rows)}
+        if previous is not None and previous.system.variables == system.variables:
+            self._convert_from(previous)
+        else:
+            self._convert()
+        order = np.argsort(self.indices, kind="stable")  # the rows of each variable
+        self.var_rows = np.repeat(np.arange(len(rows), dtype=np.int64), lengths)[order]
+        self.var_ptr = np.searchsorted(self.indices[order], np.arange(len(system.variables) + 1))
+
+    def _convert(self) -> None:
+        """Convert the coefficients and bounds of every row to ``QQ``."""
+        import numpy as np
+
+        rows = self.system.rows
+        zero = self.q(ZERO)
+        self.coef = np.array([self.q(c) for r in rows for _, c in r.terms] or [zero],
+                             dtype=object)[:int(self.indptr[-1])]
         self.lo = np.array([zero if r.lo is None else self.q(r.lo) for r in rows] or [zero],
                            dtype=object)[:len(rows)]
         self.hi = np.array([zero if r.hi is None else self.q(r.hi) for r in rows] or [zero],
                            dtype=object)[:len(rows)]
-        order = np.argsort(self.indices, kind="stable")  # the rows of each variable
-        self.var_rows = np.repeat(np.arange(len(rows), dtype=np.int64), lengths)[order]
-        self.var_ptr = np.searchsorted(self.indices[order], np.arange(len(system.variables) + 1))
+
+    def _convert_from(self, previous: ExactRows) -> None:
+        """Take the conversions of the rows ``previous`` had (the same row objects: an
+        edited system keeps them) and convert only the others."""
+        import numpy as np
+
+        rows = self.system.rows
+        old = np.array([previous.row_index.get(id(r), -1) for r in rows], dtype=np.int64)
+        kept = old >= 0
+        zero = self.q(ZERO)
+        self.lo = np.full(len(rows), zero, dtype=object)
+        self.hi = np.full(len(rows), zero, dtype=object)
+        self.lo[kept], self.hi[kept] = previous.lo[old[kept]], previous.hi[old[kept]]
+        self.coef = np.full(int(self.indptr[-1]), zero, dtype=object)
+        lengths = np.diff(self.indptr)
+        src = np.repeat(np.where(kept, previous.indptr[np.maximum(old, 0)], 0) - self.indptr[:-1],
+                        lengths) + np.arange(int(self.indptr[-1]))
+        mask = np.repeat(kept, lengths)
+        self.coef[mask] = previous.coef[src[mask]]
+        for k in np.flatnonzero(~kept).tolist():
+            r = rows[k]
+            self.lo[k] = zero if r.lo is None else self.q(r.lo)
+            self.hi[k] = zero if r.hi is None else self.q(r.hi)
+            start = int(self.indptr[k])
+            for n, (_, c) in enumerate(r.terms):
+                self.coef[start + n] = self.q(c)
 
     def q(self, x: Fraction) -> Any:
         """``x`` as an element of sympy's exact rational field ``QQ``."""
@@ -117,15 +154,50 @@ class ExactRows:
 class Checker:
     """Verifies certificates against the rows of one system, caching verified witnesses."""
 
-    def __init__(self, system: LinearSystem) -> None:
+    def __init__(self, system: LinearSystem, previous: Checker | None = None) -> None:
         self.system = system
-        self.exact = ExactRows(system)
+        self.exact: ExactRows = ExactRows(system, None if previous is None else previous.exact)
         self.QQ = self.exact.QQ
         self.by_origin: dict[str, list[Row]] = {}
         for row in system.rows:
             self.by_origin.setdefault(row.origin, []).append(row)
-        self._verified: dict[int, tuple[Witness, Any]] = {}  # id -> (witness, QQ values)
-        self._row_index = {id(row): k for k, row in enumerate(system.rows)}
+        # id -> (witness, QQ values, the rows it violates): a witness derived from another
+        # is checked on the rows its changes touch; the others keep the base's verdict
+        self._verified: dict[int, tuple[Witness, Any, frozenset[int]]] = {}
+        self._row_index = self.exact.row_index
+        if previous is not None and previous.system.variables == system.variables:
+            self._carry(previous)
+
+    def carried(self, system: LinearSystem) -> Checker:
+        """A checker of ``system`` (an edit of this one: the same variables) that keeps
+        what this one established: the rows' exact conversions, and every witness
+        already evaluated — its verdict re-judged on the rows the edit added only.
+
+        Parameters
+        ----------
+        system
+            The edited system.
+
+        Returns
+        -------
+        Checker
+            A checker of ``system``, as if built afresh but at the cost of the change.
+        """
+        return Checker(system, self)
+
+    def _carry(self, previous: Checker) -> None:
+        import numpy as np
+
+        rows = self.system.rows
+        old_index = previous._row_index
+        fresh = np.array([k for k, r in enumerate(rows) if id(r) not in old_index],
+                         dtype=np.int64)
+        mapping = {k_old: self._row_index[id(r)] for k_old, r in enumerate(previous.system.rows)
+                   if id(r) in self._row_index}
+        for key, (w, values, bad) in previous._verified.items():
+            still = {mapping[k] for k in bad if k in mapping}
+            still.update(self.exact.violated(values, fresh))
+            self._verified[key] = (w, values, frozenset(still))
 
     def q(self, x: Fraction) -> Any:
         """``x`` as an element of sympy's exact rational field ``QQ``."""
@@ -133,11 +205,11 @@ class Checker:
 
     # --- witnesses -----------------------------------------------------------------------
 
-    def _values(self, witness: Witness) -> Any:
-        """The witness's values in QQ after verifying it against every row (cached)."""
+    def _state(self, witness: Witness) -> tuple[Any, frozenset[int]]:
+        """The witness's values in QQ and the rows they violate (cached per witness)."""
         hit = self._verified.get(id(witness))
         if hit is not None and hit[0] is witness:
-            return hit[1]
+            return hit[1], hit[2]
         index = self.system.index
         unknown = [n for n in witness.changes if n not in index]
         if unknown:
@@ -148,21 +220,49 @@ class Checker:
             if missing:
                 raise CertificateError(f"the witness does not assign {missing[0]}")
             values = self.exact.values(witness.changes[n] for n in self.system.variables)
-            rows = None
+            bad = frozenset(self.exact.violated(values))
         else:
-            values = self._values(witness.base).copy()
+            base_values, base_bad = self._state(witness.base)
+            values = base_values.copy()
             for name, v in witness.changes.items():
                 values[index[name]] = self.q(Fraction(v))
             rows = self.exact.rows_touching(index[n] for n in witness.changes)
-        bad = self.exact.violated(values, rows)
+            touched = set(rows.tolist())
+            bad = frozenset({k for k in base_bad if k not in touched}
+                            | set(self.exact.violated(values, rows)))
+        self._verified[id(witness)] = (witness, values, bad)
+        return values, bad
+
+    def _values(self, witness: Witness) -> Any:
+        """The witness's values in QQ after verifying it against every row."""
+        values, bad = self._state(witness)
         if bad:
-            row = self.system.rows[bad[0]]
+            row = self.system.rows[min(bad)]
             act = sum((c * Fraction(int(values[i].numerator), int(values[i].denominator))
                        for i, c in row.terms), ZERO)
             raise CertificateError(f"the witness violates {row.origin} "
                                    f"(row value {act}, bounds {row.lo} … {row.hi})")
-        self._verified[id(witness)] = (witness, values)
         return values
+
+    def violations(self, witness: Witness) -> frozenset[int]:
+        """The rows (indices into the system) that ``witness`` violates.
+
+        Parameters
+        ----------
+        witness
+            An exact assignment (possibly derived from others).
+
+        Returns
+        -------
+        frozenset of int
+            Empty when the witness is a solution.
+
+        Raises
+        ------
+        CertificateError
+            The witness names a variable the system does not have, or misses one.
+        """
+        return self._state(witness)[1]
 
     def witness_problem(self, witness: Witness) -> str | None:
         """Why ``witness`` is not an exact solution of the system (None: it is one)."""

@@ -23,12 +23,13 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from fractions import Fraction
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 from fesinc.api import backend_for
 from fesinc.backends.base import (
     Backend,
     CertifyingBackend,
+    DomainKind,
     Domains,
     Status,
     deletion_filter,
@@ -40,12 +41,22 @@ from fesinc.blocks import find_block, remove_cps, remove_instance
 from fesinc.blocks import insert_block as insert_block_into
 from fesinc.errors import FesincError, InconsistentError, ModelError
 from fesinc.io.jsonformat import generated_constraint_id, load, rebase_audio, save
-from fesinc.model.animation import BlockInstance, ControlPoint, Model, Strategy, check_id
+from fesinc.model.animation import (
+    BlockInstance,
+    ControlPoint,
+    Model,
+    Strategy,
+    check_id,
+    recompile,
+)
 from fesinc.model.constraints import Constraint, split_freeze
 from fesinc.model.linear import LinearSystem, Row, Source
 from fesinc.model.numbers import NumberLike, fraction_text, to_fraction
 from fesinc.model.requirements import Requirement
 from fesinc.strategies import get_order, get_value, resolve
+
+if TYPE_CHECKING:
+    from fesinc.backends._update import Edit
 
 FILTER_LIMIT = 64
 """Conflicts up to this size from a backend without irreducible conflicts are reduced
@@ -231,11 +242,30 @@ class Session:
 
     # --- the transaction ---------------------------------------------------------------------
 
-    def _consistent(self, model: Model, backend: Backend, what: str) -> Domains:
-        """The domains of ``model``, or :class:`InconsistentError` with a conflict."""
+    def _consistent(self, model: Model, backend: Backend, what: str,
+                    before: _State | None = None, edit: Edit | None = None) -> Domains:
+        """The domains of ``model``, or :class:`InconsistentError` with a conflict.
+
+        A backend that certifies gives certified domains; after an edit (``before``:
+        the state it starts from, same backend) they are carried over from the
+        previous certificates, recomputing only the ends the edit can have moved
+        (:mod:`fesinc.backends._update`); ``edit`` is what changed since ``before``."""
         system = model.system
         ensure_accepts(backend, system)
-        d = backend.domains(system)
+        certifies = (backend.capabilities.certifies and isinstance(backend, CertifyingBackend)
+                     and backend.capabilities.kind_for(system) is DomainKind.EXACT)
+        if certifies and before is not None and edit is not None:
+            from fesinc.backends._update import Refused, updated_domains
+
+            try:
+                carried = updated_domains(before.domains, system, edit, backend=backend.name)
+            except Refused as refused:
+                raise InconsistentError(f"{what} would make the constraints inconsistent",
+                                        conflict=refused.conflict) from None
+            if carried is not None:
+                return carried
+        d = (backend.domains(system, certify=True) if certifies  # type: ignore[call-arg]
+             else backend.domains(system))
         if d.status is Status.INFEASIBLE:
             raise InconsistentError(f"{what} would make the constraints inconsistent",
                                     conflict=self._conflict(system, backend, d))
@@ -261,15 +291,40 @@ class Session:
             return _origins_conflict(system, backend, tuple(found))
         return tuple(found)
 
-    def _solved(self, model: Model, backend: Backend, what: str) -> _State:
-        """``model`` checked, with its domains, re-solved by its strategy."""
-        d = self._consistent(model, backend, what)
-        return _State(resolve(model, model.strategy, backend, domains=d).model, backend, d)
+    def _solved(self, model: Model, backend: Backend, what: str,
+                before: _State | None = None) -> _State:
+        """``model`` checked, with its domains, re-solved by its strategy. After an edit
+        of ``before`` (same backend), only the rows the edit added and those of the
+        values it changed can be broken: the re-solve checks those."""
+        from fesinc.backends._update import edit_between
+
+        edit = suspects = None
+        if before is not None and before.backend is backend:
+            edit = edit_between(before.model.system, model.system)
+        d = self._consistent(model, backend, what, before, edit)
+        if edit is not None and before is not None:
+            old, new = before.model.assignment(), model.assignment()
+            names = model.system.variables
+            moved = {name for name, x in new.items() if old[name] != x}
+            broken = [row for row in edit.added
+                      if row.violation(sum((c * new[names[i]] for i, c in row.terms),
+                                           Fraction(0)))]
+            if not moved and not broken and get_value(model.strategy.value).keeps_previous:
+                # nothing is broken and the choice keeps what is feasible: the engine
+                # would keep every value (its shortcut), so it is not asked
+                return _State(model, backend, d)
+            suspects = moved | {names[i] for row in broken for i, _ in row.terms}
+        return _State(resolve(model, model.strategy, backend, domains=d,
+                              suspects=suspects).model, backend, d)
 
     def _apply(self, label: str, model: Model) -> Model:
         """Check, compute domains, re-solve and commit ``model``; returns the committed
-        model. Nothing changes when any step raises."""
-        state = self._solved(model, self._state.backend, label)
+        model. Nothing changes when any step raises. The new model's rows are the
+        current ones edited in place where only constraints and freezes changed."""
+        before = self._state
+        if "system" not in model.__dict__:
+            model.__dict__["system"] = recompile(model, before.model)
+        state = self._solved(model, before.backend, label, before)
         self._commit(label, state)
         return state.model
 

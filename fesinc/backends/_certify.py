@@ -32,7 +32,7 @@ accepts is returned. The work, cheapest first:
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Collection, Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from fractions import Fraction
 from typing import Any
@@ -71,17 +71,21 @@ class Certified:
     certificates: Certs = field(default_factory=dict)
     local: int = 0  # ends closed by a local LP
     fallbacks: int = 0  # ends that needed the exact rational simplex
+    checker: Checker | None = None  # the checker that verified them
 
 
-def certify_domains(system: LinearSystem, *, backend: str) -> Certified:
-    """The certified domain of every variable of ``system`` (freezes and fixings included)."""
+def certify_domains(system: LinearSystem, *, backend: str,
+                    only: Collection[str] | None = None) -> Certified:
+    """The certified domain of every variable of ``system`` (freezes and fixings included),
+    or of the variables ``only`` names (the others are absent from the answer)."""
     from fesinc.backends.interval import shortest_paths
 
     paths = shortest_paths(system)
     low = _highs.lower(system, {})
     if paths is None or low.crossed:
         return Certified(False)
-    return _Certifier(system, backend, paths, low).run()
+    chosen = None if only is None else [system.index[name] for name in only]
+    return _Certifier(system, backend, paths, low, chosen).run()
 
 
 def exact_domains(full: LinearSystem, *, backend: str, certify: bool, kind: DomainKind,
@@ -105,7 +109,8 @@ def exact_domains(full: LinearSystem, *, backend: str, certify: bool, kind: Doma
     if not got.feasible:
         return Domains(Status.INFEASIBLE, backend, kind, conflict=conflict())
     return Domains(Status.FEASIBLE, backend, kind, got.bounds,
-                   certificates=got.certificates if certify else None)
+                   certificates=got.certificates if certify else None,
+                   checker=got.checker if certify else None)
 
 
 def dual_support(rows: Sequence[int], cols: Sequence[int], row_dual: Floats,
@@ -183,7 +188,7 @@ class _Certifier:
     """One certified domains computation."""
 
     def __init__(self, system: LinearSystem, backend: str, paths: Any,
-                 low: _highs.Lowered) -> None:
+                 low: _highs.Lowered, only: list[int] | None = None) -> None:
         from fesinc.backends.interval import ShortestPaths
 
         self.system, self.backend, self.low = system, backend, low
@@ -192,6 +197,7 @@ class _Certifier:
         self.checker = Checker(system)
         self.exact = self.checker.exact
         self.parent, self.via = _equal_tree(system, n)
+        self.only = range(n) if only is None else sorted(set(only))
         # proven outer bounds (floats for the LPs, exact for the proofs)
         self.outer = {s: [paths.bound(j, s) for j in range(n)] for s in (1, -1)}
         self.col_lo = np.array([-INF if b is None else float(b) for b in self.outer[-1]])
@@ -236,7 +242,7 @@ class _Certifier:
             return Certified(False)
         self._set_base(x)
         h.setOptionValue("simplex_strategy", 4)  # primal simplex after objective changes
-        roots = [j for j in range(self.n) if self.parent[j] < 0]
+        roots = sorted({self._root(j) for j in self.only})
         keys = [(j, s) for j in roots for s in (1, -1)]
         self.best = {key: (self.base_values[key[0]], self.base) for key in keys}
         self.best_x = {key: x for key in keys}  # the float point behind each best witness
@@ -268,6 +274,11 @@ class _Certifier:
         todo = self._prove_best(todo, ends, _WIDE)
         ends.update(self._global_rounds(todo))
         return self._assemble(ends)
+
+    def _root(self, j: int) -> int:
+        while self.parent[j] >= 0:
+            j = self.parent[j]
+        return j
 
     def _global_model(self) -> Any:
         low = self.low
@@ -824,8 +835,9 @@ class _Certifier:
 
         bounds: Bounds = {}
         certs: Certs = {}
-        for j, name in enumerate(names):
+        for j in self.only:
+            name = names[j]
             lo, hi = cert_of(j, -1), cert_of(j, 1)
             bounds[name] = (None if lo is None else lo.value, None if hi is None else hi.value)
             certs[name] = (lo, hi)
-        return Certified(True, bounds, certs, self.local, self.fallbacks)
+        return Certified(True, bounds, certs, self.local, self.fallbacks, self.checker)

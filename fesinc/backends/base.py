@@ -139,6 +139,9 @@ class Domains:
     grid: Mapping[str, Fraction] | None = None
     conflict: tuple[str, ...] = ()
     certificates: Certificates | None = None  # with ``certify=True``: every finite end's proof
+    # the fesinc.checker.Checker that verified the certificates, kept so that the checker
+    # of an edited system starts from what it established (fesinc.backends._update)
+    checker: object | None = field(default=None, compare=False, repr=False)
 
     @property
     def feasible(self) -> bool:

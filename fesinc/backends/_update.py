@@ -1,0 +1,538 @@
+"""Certified domains after an edit, from the certificates before it (DESIGN.md, "reuse").
+
+An edit that keeps the variables changes rows: some are *added*, the rows of some
+origins are *removed* (a modified constraint is both). For every end before it:
+
+* its **proof** stays valid unless it uses a removed origin — every other row it
+  combines is still in the model, unchanged;
+* its **witness** stays valid when it satisfies the added rows (it satisfied all
+  the others). One that breaks them is *repaired* around the rows it breaks: the
+  variables near them re-solved with the rest held at the witness and the ends it
+  attains pinned; an end the repair cannot keep is open.
+
+An end with both is unchanged. The open ones are certified on neighbourhoods of
+the constraint graph: with the border held at a feasible base point the local
+optimum is attained (*inner*); with the border inside its proven bounds it is a
+valid bound (*outer*); where the two meet, the inner optimum's point is the
+witness and the outer one's proof, its border bounds replaced by the border's own
+proofs, is the proof. A neighbourhood that reaches the whole component has no
+border, and inner and outer are one system. The same neighbourhoods show an edit
+infeasible: the outer relaxation around the added rows has no solution (its Farkas
+certificate names the candidate constraints, reduced by a deletion filter), or at
+the whole component the component has none.
+
+Every new or changed certificate is verified by the independent
+:class:`~fesinc.checker.Checker` before it is returned.
+"""
+
+from __future__ import annotations
+
+import weakref
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, replace
+from fractions import Fraction
+
+import numpy as np
+
+from fesinc.backends import _highs
+from fesinc.backends._certify import certify_domains
+from fesinc.backends.base import Domains, deletion_filter
+from fesinc.certificates import Certificate, ProofStep, Witness, merged
+from fesinc.checker import Checker
+from fesinc.errors import BackendFailedError
+from fesinc.model.linear import LinearSystem, Row, Source
+
+RADII: tuple[int | None, ...] = (1, 2, 4, 8, None)  # neighbourhood growth; None: the component
+EXACT_REFUTATION = 400  # rows up to which a conflict's Farkas certificate is found exactly
+
+EndKey = tuple[int, int]  # (variable index, +1 upper / -1 lower)
+Certs = dict[str, tuple[Certificate | None, Certificate | None]]
+
+
+class _NoWitness(Exception):
+    """The old domains have no certificate to start from (every end infinite)."""
+
+
+class Refused(Exception):
+    """The edited rows have no solution; ``conflict`` names an irreducible set of origins."""
+
+    def __init__(self, conflict: tuple[str, ...]) -> None:
+        super().__init__(", ".join(conflict))
+        self.conflict = conflict
+
+
+@dataclass(frozen=True)
+class Edit:
+    """What changed between two systems over the same variables."""
+
+    added: tuple[Row, ...]
+    removed: frozenset[str]  # origins with a row that is gone
+
+
+def edit_between(old: LinearSystem, new: LinearSystem) -> Edit | None:
+    """The rows ``new`` adds and the origins it drops (None: the variables differ).
+
+    Rows are matched by identity first (a system edited in place keeps the row
+    objects it did not change, :func:`fesinc.model.animation.recompile`), then by
+    value within the origins that differ."""
+    if old.variables != new.variables:
+        return None
+    old_ids = {id(r) for r in old.rows}
+    new_ids = {id(r) for r in new.rows}
+    gone = [r for r in old.rows if id(r) not in new_ids]
+    fresh = [r for r in new.rows if id(r) not in old_ids]
+    if not gone and not fresh:
+        return Edit((), frozenset())
+    origins = {r.origin for r in gone} | {r.origin for r in fresh}
+    before = _by_origin(old, origins)
+    after = _by_origin(new, origins)
+    added: list[Row] = []
+    removed: set[str] = set()
+    for origin in origins:
+        a, b = before.get(origin, []), after.get(origin, [])
+        if any(r not in b for r in a):
+            removed.add(origin)
+        added += [r for r in b if r not in a]
+    return Edit(tuple(added), frozenset(removed))
+
+
+def _by_origin(system: LinearSystem, origins: set[str]) -> dict[str, list[Row]]:
+    out: dict[str, list[Row]] = {}
+    for row in system.rows:
+        if row.origin in origins:
+            out.setdefault(row.origin, []).append(row)
+    return out
+
+
+# --- the constraint graph ------------------------------------------------------------------------
+
+class Graph:
+    """Rows per variable and variables per row of one system (built once per system)."""
+
+    def __init__(self, system: LinearSystem) -> None:
+        self.system = system
+        self.row_vars: list[tuple[int, ...]] = [tuple(i for i, _ in r.terms) for r in system.rows]
+        self.var_rows: list[list[int]] = [[] for _ in system.variables]
+        for k, vs in enumerate(self.row_vars):
+            for i in vs:
+                self.var_rows[i].append(k)
+
+    def hood(self, seeds: Iterable[int], radius: int | None) -> tuple[set[int], bool]:
+        """Variables within ``radius`` row-hops of ``seeds``; True when that is their whole
+        component (no row leaves it)."""
+        ball = set(seeds)
+        frontier = list(ball)
+        hops = 0
+        while frontier:
+            if radius is not None and hops >= radius:
+                return ball, not any(u not in ball for v in frontier for r in self.var_rows[v]
+                                     for u in self.row_vars[r])
+            hops += 1
+            nxt = []
+            for v in frontier:
+                for r in self.var_rows[v]:
+                    for u in self.row_vars[r]:
+                        if u not in ball:
+                            ball.add(u)
+                            nxt.append(u)
+            frontier = nxt
+        return ball, True
+
+
+_GRAPHS: list[tuple[weakref.ref[LinearSystem], Graph]] = []
+
+
+def graph(system: LinearSystem) -> Graph:
+    """The constraint graph of ``system`` (the last few are kept, by identity)."""
+    for ref, g in _GRAPHS:
+        if ref() is system:
+            return g
+    g = Graph(system)
+    _GRAPHS[:] = [(r, h) for r, h in _GRAPHS[-3:] if r() is not None]
+    _GRAPHS.append((weakref.ref(system), g))
+    return g
+
+
+# --- neighbourhood systems -----------------------------------------------------------------------
+
+@dataclass
+class Local:
+    """The rows around a ball of variables, renumbered, and where each came from.
+
+    ``source[id(row)]``: the model row it renumbers, or — for a border bound of the
+    outer system — the certificate that proves the bound.
+    """
+
+    system: LinearSystem
+    source: dict[int, Row | Certificate]
+    ball: set[int]
+    border: list[int]
+
+
+def local(g: Graph, ball: set[int], *, fixed: Mapping[int, Fraction] | None = None,
+          proven: Mapping[EndKey, Certificate] | None = None) -> Local:
+    """The rows touching ``ball``. Inner (``fixed``): the variables in ``fixed`` — the
+    whole border and any pinned inside — held at those values. Outer (``proven``): the
+    border bounded by its own bound rows and its proven ends."""
+    system = g.system
+    rows = sorted({r for v in ball for r in g.var_rows[v]})
+    border = sorted({i for r in rows for i in g.row_vars[r]} - ball)
+    if proven is not None:
+        rows += sorted({r for b in border for r in g.var_rows[b] if len(g.row_vars[r]) == 1})
+    used = sorted(ball | set(border))
+    at = {old: new for new, old in enumerate(used)}
+    out: list[Row] = []
+    source: dict[int, Row | Certificate] = {}
+    for k in rows:
+        row = system.rows[k]
+        sub = Row(tuple((at[i], c) for i, c in row.terms), row.lo, row.hi, row.origin,
+                  row.source, row.kind)
+        out.append(sub)
+        source[id(sub)] = row
+    names = system.variables
+    one = Fraction(1)
+    for i in used if fixed is not None else ():
+        if i in fixed:  # type: ignore[operator]
+            x = fixed[i]  # type: ignore[index]
+            out.append(Row(((at[i], one),), x, x, f"fixed:{names[i]}", Source.FIXED))
+    for b in border if proven is not None else ():
+        for s in (1, -1):
+            cert = proven.get((b, s))  # type: ignore[union-attr]
+            if cert is None:
+                continue
+            lo, hi = (None, cert.value) if s > 0 else (cert.value, None)
+            bound = Row(((at[b], one),), lo, hi, f"bound:{names[b]}", Source.FIXED)
+            out.append(bound)
+            source[id(bound)] = cert
+    return Local(LinearSystem(tuple(names[i] for i in used), tuple(out)), source, ball, border)
+
+
+def global_proof(loc: Local, steps: Iterable[ProofStep]) -> tuple[ProofStep, ...]:
+    """A local proof in the model's rows: renumbered rows back, border bounds replaced
+    by their certificates' proofs, scaled."""
+    out: list[ProofStep] = []
+    for st in steps:
+        src = loc.source[id(st.row)]
+        if isinstance(src, Row):
+            out.append(ProofStep(src, st.side, st.multiplier))
+        else:
+            out += [ProofStep(p.row, p.side, p.multiplier * st.multiplier) for p in src.proof]
+    return merged(out)
+
+
+# --- the update ----------------------------------------------------------------------------------
+
+class _Update:
+    """One update of certified domains across an edit (see the module docstring)."""
+
+    def __init__(self, old: Domains, new: LinearSystem, edit: Edit, backend: str) -> None:
+        assert old.certificates is not None
+        self.old, self.new, self.edit, self.backend = old, new, edit, backend
+        self.certs = old.certificates
+        self.g = graph(new)
+        self.index = new.index
+        self.names = new.variables
+        # the judge of every witness here: carried over, it re-reads the added rows only
+        self.checker = old.checker.carried(new) if isinstance(old.checker, Checker) \
+            else Checker(new)
+        self.opened = 0  # ends recomputed (the rest carried over)
+
+    # --- which ends still hold ---------------------------------------------------------------
+
+    def proof_holds(self, cert: Certificate) -> bool:
+        removed = self.edit.removed
+        return not removed or all(st.row.origin not in removed for st in cert.proof)
+
+    def proven(self) -> dict[EndKey, Certificate]:
+        """Every old end whose proof is still valid (a bound, if no longer the end)."""
+        out: dict[EndKey, Certificate] = {}
+        for name, pair in self.certs.items():
+            for s, cert in ((-1, pair[0]), (1, pair[1])):
+                if cert is not None and self.proof_holds(cert):
+                    out[(self.index[name], s)] = cert
+        return out
+
+    def holds(self, w: Witness) -> bool:
+        """Is ``w`` a solution of the new system (by the checker)?"""
+        return not self.checker.violations(w)
+
+    # --- the base point ------------------------------------------------------------------------
+
+    def base(self, proven: Mapping[EndKey, Certificate]) -> Witness:
+        """An exact solution of the new system: a witness of the old certificates that
+        still is one, else the first repaired around the rows it breaks;
+        :class:`Refused` when the neighbourhoods show there is none."""
+        first = None
+        for w in self._distinct():
+            if self.holds(w):
+                return w
+            first = first or w
+        if first is None:  # no finite end anywhere: any point of the rows will do
+            raise _NoWitness
+        values = first.full()
+        point = self._repair(values, {}, proven)
+        assert point is not None  # with ``proven``, _repair refuses or finds a point
+        return _derived(first, values, point)
+
+    def _distinct(self) -> list[Witness]:
+        """The old certificates' witnesses, each once, in the certificates' order."""
+        out: dict[int, Witness] = {}
+        for pair in self.certs.values():
+            for cert in pair:
+                if cert is not None:
+                    out.setdefault(id(cert.witness), cert.witness)
+        return list(out.values())
+
+    def _breaks(self, row: Row, values: Mapping[str, Fraction]) -> bool:
+        return bool(row.violation(sum((c * values[self.names[i]] for i, c in row.terms),
+                                      Fraction(0))))
+
+    def _repair(self, values: Mapping[str, Fraction], keep: Mapping[int, int],
+                proven: Mapping[EndKey, Certificate] | None) -> dict[str, Fraction] | None:
+        """``values`` re-solved on the smallest neighbourhood of the added rows they break
+        that has a solution with its border held, pushing each variable of ``keep``
+        towards its side (+1 up, -1 down: where its end was). None: no neighbourhood
+        has one. With ``proven``, an infeasible outer relaxation or component raises
+        :class:`Refused` instead."""
+        seeds = {i for row in self.edit.added if self._breaks(row, values) for i, _ in row.terms}
+        for radius in RADII:
+            ball, whole = self.g.hood(seeds, radius)
+            fixed = {b: values[self.names[b]] for b in self._border(ball)}
+            inner = local(self.g, ball, fixed=fixed)
+            exact = self._solution(inner, {self.names[j]: s for j, s in keep.items()
+                                           if j in ball})
+            if exact is not None:
+                out = dict(values)
+                out.update((n, exact[n]) for n in inner.system.variables)
+                return out
+            if proven is None:
+                if whole:
+                    return None
+                continue
+            if whole:
+                raise Refused(self._conflict(local(self.g, ball, proven=proven)))
+            outer = local(self.g, ball, proven=proven)
+            if _highs.feasible_point(outer.system, {}) is None:
+                raise Refused(self._conflict(outer))
+        return None
+
+    def _border(self, ball: set[int]) -> set[int]:
+        return {i for v in ball for r in self.g.var_rows[v] for i in self.g.row_vars[r]} - ball
+
+    # --- refusals ------------------------------------------------------------------------------
+
+    def _conflict(self, outer: Local) -> tuple[str, ...]:
+        """An irreducible conflict: the origins of the relaxation's Farkas certificate (or
+        HiGHS's IIS on a large one), border bounds standing for their proofs' origins,
+        reduced by a deletion filter on the new system."""
+        from fesinc.backends.lp import conflict as iis_conflict
+
+        candidates: list[str] = []
+        steps: Iterable[ProofStep] | None = None
+        if len(outer.system.rows) <= EXACT_REFUTATION:
+            from fesinc.backends.exact import refutation
+
+            ref = refutation(outer.system)
+            steps = ref.proof if ref is not None else None
+        if steps is not None:
+            candidates = [st.row.origin for st in global_proof(outer, steps)]
+        else:
+            origins = iis_conflict(outer.system)
+            by_origin: dict[str, Row] = {}
+            for row in outer.system.rows:
+                by_origin.setdefault(row.origin, row)
+            for o in origins:
+                src = outer.source[id(by_origin[o])]
+                candidates += [o] if isinstance(src, Row) else [p.row.origin for p in src.proof]
+        new = self.new
+
+        def infeasible(trial: list[str]) -> list[str] | None:
+            return trial if trial and _highs.feasible_point(new.only(trial), {}) is None else None
+
+        found = deletion_filter(dict.fromkeys(candidates), infeasible)
+        if not found or infeasible(list(found)) is None:
+            raise BackendFailedError(f"{self.backend}: a refused edit's conflict is feasible")
+        return found
+
+    # --- witnesses -----------------------------------------------------------------------------
+
+    def witnesses(self) -> dict[int, tuple[Witness, set[int]]]:
+        """Each old witness made a solution of the new system (id -> the witness, the
+        variables whose ends it no longer attains): kept when it still is one, else
+        repaired around the added rows it breaks, keeping as many of its ends as one LP
+        does (a witness derived from it: only the changed values are new)."""
+        ends: dict[int, tuple[Witness, list[EndKey]]] = {}
+        for name, pair in self.certs.items():
+            for s, cert in ((-1, pair[0]), (1, pair[1])):
+                if cert is not None:
+                    entry = ends.setdefault(id(cert.witness), (cert.witness, []))
+                    entry[1].append((self.index[name], s))
+        out: dict[int, tuple[Witness, set[int]]] = {}
+        for key, (w, keys) in ends.items():
+            if self.holds(w):
+                out[key] = (w, set())
+                continue
+            values = w.full()
+            point = self._repair(values, dict(keys), None)
+            assert point is not None  # the base repair found the system feasible
+            lost = {j for j, _ in keys if point[self.names[j]] != values[self.names[j]]}
+            out[key] = (_derived(w, values, point), lost)
+        return out
+
+    # --- the open ends -------------------------------------------------------------------------
+
+    def certify_open(self, todo: set[EndKey], base: Witness,
+                     proven: Mapping[EndKey, Certificate]) -> dict[EndKey, Certificate | None]:
+        """Certificates (None: an infinite end) for the open ends: each end's proof from
+        the outer relaxation of a neighbourhood, its witness from the same neighbourhood
+        with the border held at ``base`` — grown until the two meet (at the component
+        they are one system)."""
+        done: dict[EndKey, Certificate | None] = {}
+        values = base.full()
+        for radius in RADII:
+            if not todo:
+                break
+            ball, whole = self.g.hood({j for j, _ in todo}, radius)
+            only = sorted({self.names[j] for j, _ in todo})
+            outer = local(self.g, ball, proven=proven)
+            got_out = certify_domains(outer.system, backend=self.backend, only=only)
+            got_in = got_out
+            if not whole:
+                inner = local(self.g, ball, fixed={b: values[self.names[b]]
+                                                   for b in outer.border})
+                got_in = certify_domains(inner.system, backend=self.backend, only=only)
+            if not got_in.feasible or not got_out.feasible:
+                raise BackendFailedError(f"{self.backend}: a neighbourhood of a feasible "
+                                         "system has no solution")
+            for key in sorted(todo):
+                cert = self._meet(key, got_in.certificates, got_out.certificates, outer, base)
+                if cert is not False:
+                    done[key] = cert if isinstance(cert, Certificate) else None
+                    todo.discard(key)
+        if todo:
+            raise BackendFailedError(f"{self.backend}: open ends left after the component")
+        return done
+
+    def _meet(self, key: EndKey, inner: Certs, outer: Certs, loc: Local, base: Witness,
+              ) -> Certificate | bool | None:
+        """The end's certificate when the inner and the outer end agree; None: infinite
+        (unbounded with the border held, so unbounded); False: not yet."""
+        j, s = key
+        name = self.names[j]
+        pick = 1 if s > 0 else 0
+        a, b = inner[name][pick], outer[name][pick]
+        if a is None:
+            return None
+        if b is None or a.value != b.value:
+            return False
+        wit = a.witness.full()
+        changes = {n: wit[n] for n in (self.names[i] for i in loc.ball) if base[n] != wit[n]}
+        return Certificate(name, "hi" if s > 0 else "lo", a.value, Witness(changes, base),
+                           global_proof(loc, b.proof))
+
+    def _solution(self, inner: Local, push: Mapping[str, int] | None = None,
+                  ) -> dict[str, Fraction] | None:
+        """An exact solution of a neighbourhood system (maximising ``sum(s * x)`` over
+        ``push``), or None when it has none."""
+        from fesinc.backends.lp import exact_witness
+
+        system = inner.system
+        h, low = _highs.lp_of(system, {})
+        if low.crossed:
+            return None
+        if push:
+            index = system.index
+            cols = np.array([index[n] for n in push], dtype=np.int32)
+            h.changeColsCost(len(cols), cols, np.array([-float(s) for s in push.values()]))
+        if _highs.run(h, doubt=("unbounded",)) != "optimal":
+            return None
+        return exact_witness(system, {}, _highs.values(h), backend=self.backend)
+
+    # --- the whole ---------------------------------------------------------------------------
+
+    def run(self) -> Domains:
+        proven = self.proven()
+        base = self.base(proven)
+        kept = self.witnesses()
+        todo: set[EndKey] = set()
+        certs: Certs = {}
+        fresh: list[Certificate] = []  # new proofs: verified whole
+        rebased: list[Certificate] = []  # the same proof, another witness: the witness verified
+        for name, (lo, hi) in self.old.bounds.items():
+            j = self.index[name]
+            pair: list[Certificate | None] = [None, None]
+            for pick, s, value in ((0, -1, lo), (1, 1, hi)):
+                cert = self.certs.get(name, (None, None))[pick]
+                if cert is None:
+                    if value is not None or self.edit.added:
+                        todo.add((j, s))
+                    continue
+                w, lost = kept[id(cert.witness)]
+                if j in lost or not self.proof_holds(cert):
+                    todo.add((j, s))
+                    continue
+                if w is not cert.witness:
+                    cert = replace(cert, witness=w)
+                    rebased.append(cert)
+                pair[pick] = cert
+            certs[name] = (pair[0], pair[1])
+        self.opened = len(todo)
+        for (j, s), cert in self.certify_open(todo, base, proven).items():
+            name = self.names[j]
+            lo_c, hi_c = certs[name]
+            certs[name] = (cert, hi_c) if s < 0 else (lo_c, cert)
+            if cert is not None:
+                fresh.append(cert)
+        for cert in fresh:
+            self.checker.verify(cert)
+        for cert in rebased:
+            problem = self.checker.witness_problem(cert.witness)
+            if problem is None and cert.witness[cert.variable] != cert.value:
+                problem = f"it has {cert.variable} = {cert.witness[cert.variable]}"
+            if problem is not None:
+                raise BackendFailedError(f"{self.backend}: the carried-over witness of "
+                                         f"{cert.variable} {cert.end} fails: {problem}")
+        bounds = {name: (None if lo is None else lo.value, None if hi is None else hi.value)
+                  for name, (lo, hi) in certs.items()}
+        return replace(self.old, bounds=bounds, certificates=certs, checker=self.checker)
+
+
+def _derived(w: Witness, values: Mapping[str, Fraction], point: Mapping[str, Fraction],
+             ) -> Witness:
+    """``point`` as a witness derived from ``w`` (whose values are ``values``)."""
+    return Witness({n: x for n, x in point.items() if values[n] != x}, w)
+
+
+def updated_domains(old: Domains, new: LinearSystem, edit: Edit, *,
+                    backend: str) -> Domains | None:
+    """The certified domains of ``new``, carried over from ``old`` (certified domains of
+    the system before ``edit``, see the module docstring); None when they cannot be
+    (no certificates). Raises :class:`Refused` when ``new`` has no solution.
+
+    Parameters
+    ----------
+    old
+        Certified domains of the system before the edit.
+    new
+        The system after it (the same variables).
+    edit
+        What changed (:func:`edit_between`).
+    backend
+        The backend's name, for the domains and the errors.
+
+    Returns
+    -------
+    Domains or None
+        Certified domains of ``new``, every new certificate verified.
+    """
+    if old.certificates is None or not old.feasible:
+        return None
+    if not edit.added and not edit.removed:
+        return old
+    try:
+        return _Update(old, new, edit, backend).run()
+    except _NoWitness:
+        return None
+
+
+__all__ = ["Edit", "Refused", "edit_between", "updated_domains"]
