@@ -361,6 +361,31 @@ class _DomainOracle:
             if nlo <= nhi:
                 self.bounds[v] = (nlo, nhi)
 
+    def narrowed(self, i: int) -> Bounds:
+        """``i``'s bounds narrowed by each of its rows, the row's other variables in
+        their bounds (placed ones at their values): one exact step of propagation."""
+        p = self.placement
+        lo, hi = self.bounds[i]
+        for r in p.graph.var_rows[i]:
+            row = p.system.rows[r]
+            low = high = Fraction(0)  # the range of the row's other terms
+            c = Fraction(0)
+            for j, cj in row.terms:
+                if j == i:
+                    c = cj
+                    continue
+                a, b = self.bounds[j] if p.free(j) else (p.tentative[j], p.tentative[j])
+                low, high = (low + cj * a, high + cj * b) if cj > 0 else \
+                    (low + cj * b, high + cj * a)
+            below, above = row_bound(c, None if row.lo is None else row.lo - high,
+                                     None if row.hi is None else row.hi - low)
+            lo = lo if below is None else max(lo, below)
+            hi = hi if above is None else min(hi, above)
+        if lo > hi:
+            return self.bounds[i]  # known bounds a float backend gave, crossed: as they were
+        self.bounds[i] = (lo, hi)
+        return lo, hi
+
     def refine(self, i: int, prev: Fraction, choice: ValueChoice,
                witnesses: _Witnesses) -> tuple[Bounds, int | None]:
         """Bounds of ``i`` on which ``choice`` is exact (exact backends), from inner/outer
@@ -706,7 +731,7 @@ class _Walk:
              prev: Fraction) -> Fraction:
         """``i``'s value by ``choice`` on bounds that make it exact, proven attainable."""
         oracle, witnesses = self.oracle, self.witnesses
-        lo, hi = oracle.bounds[i]
+        lo, hi = oracle.bounds[i] if oracle.exact else oracle.narrowed(i)
         W = witnesses.current
         radius: int | None = None
         if not oracle.exact and not all(witnesses.cheap(i, x)
