@@ -22,6 +22,7 @@ import pytest
 
 from fesinc.editor.delta import Keyed, Sent, Table, apply, changes, delta
 from fesinc.editor.server import Editor
+from fesinc.editor.snapshot import StateBuilder
 from fesinc.model.numbers import fraction_text
 from fesinc.session import Session
 from fesinc.testing.scenes import generate_scene
@@ -100,6 +101,8 @@ def replay(editor: Editor, ops: list[tuple[str, dict[str, Any]]]
         d = js(out["delta"])
         held = apply(held, d)
         assert held == js(editor.state()), f"{op}: the delta does not give the state"
+        fresh = js(StateBuilder().model_state(editor.session))  # nothing reused
+        assert {k: held[k] for k in fresh} == fresh, f"{op}: a reused entry is stale"
         deltas.append(d)
         statuses.append(status)
     return first, deltas, statuses, held

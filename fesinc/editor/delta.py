@@ -140,6 +140,14 @@ def _keys(entries: Any, key: str) -> list[Any]:
 
 
 def _list_changes(old: Any, new: Any, key: str) -> dict[str, Any] | None:
+    if isinstance(old, list) and isinstance(new, list) and len(old) == len(new):
+        # the usual case (a move, a freeze): the same keys in the same order, a few entries
+        # changed; the entries that are the very same objects are not looked into
+        moved = [(o, e) for o, e in zip(old, new, strict=True) if o is not e]
+        if all(isinstance(e, dict) and isinstance(o, dict) and key in e and key in o
+               and o[key] == e[key] for o, e in moved):
+            changed = [e for o, e in moved if not _same(o, e)]
+            return {"kind": "list", "key": key, "changed": changed} if changed else None
     old_keys, new_keys = _keys(old, key), _keys(new, key)
     before = dict(zip(old_keys, old, strict=True))
     now = set(new_keys)

@@ -113,9 +113,22 @@ class StateBuilder:
     """Builds :meth:`fesinc.editor.server.Editor.state`, reusing unchanged entries."""
 
     def __init__(self) -> None:
-        self.cps = Entries()
         self.constraints = Entries()
         self.bounds = Entries()
+        self._parts: dict[str, tuple[tuple[Any, ...], Any]] = {}
+        self._points: dict[str, tuple[Any, dict[str, Any]]] = {}  # id -> (point, entry)
+        self._points_for: tuple[Any, ...] = ()
+
+    def _part(self, name: str, sources: tuple[Any, ...], make: Callable[[], Any]) -> Any:
+        """The part ``name`` made from ``sources``: the last one while they are the very
+        same objects (the model's are immutable), else made anew."""
+        old = self._parts.get(name)
+        if old is not None and len(old[0]) == len(sources) and \
+                all(a is b for a, b in zip(old[0], sources, strict=True)):
+            return old[1]
+        value = make()
+        self._parts[name] = (sources, value)
+        return value
 
     def model_state(self, s: Session) -> dict[str, Any]:
         """The part of the state that comes from the session: the animation, its domains,
@@ -143,15 +156,18 @@ class StateBuilder:
             "duration": float(model.duration),
             "fps": float(model.fps),
             "gap": float(model.gap),
-            "parameters": [{"name": p.name, "lo": float(p.lo), "hi": float(p.hi),
-                            "neutral": float(p.neutral), "fap": p.fap}
-                           for p in model.parameters],
-            "cps": self._cps(model),
-            "constraints": self._constraints(model),
+            "parameters": self._part("parameters", (model.parameters,), lambda: [
+                {"name": p.name, "lo": float(p.lo), "hi": float(p.hi),
+                 "neutral": float(p.neutral), "fap": p.fap} for p in model.parameters]),
+            "cps": self._part("cps", (model.control_points, model.frozen, model.instances),
+                              partial(self._cps, model)),
+            "constraints": self._part("constraints", (model.constraints, model.instances),
+                                      partial(self._constraints, model)),
             "frozen": list(model.frozen),
             "domains": {"backend": dom.backend, "kind": dom.kind.value,
                         "feasible": dom.feasible, "conflict": list(dom.conflict),
-                        "bounds": self._bounds(dom.bounds)},
+                        "bounds": self._part("bounds", (dom.bounds,),
+                                             partial(self._bounds, dom.bounds))},
             "strategy": {"order": strategy.order if isinstance(strategy.order, str)
                          else list(strategy.order),
                          "value": strategy.value, "seed": strategy.seed},
@@ -159,18 +175,33 @@ class StateBuilder:
             "values": values,
             "backends": _backends(model),
             "blocks": sorted(blocks.library()),
-            "instances": [{"name": i.name, "block": i.block, "at": float(i.at),
-                           "cps": list(i.control_points)} for i in model.instances],
+            "instances": self._part("instances", (model.instances,), lambda: [
+                {"name": i.name, "block": i.block, "at": float(i.at),
+                 "cps": list(i.control_points)} for i in model.instances]),
         }
 
     def _cps(self, model: Model) -> list[dict[str, Any]]:
-        frozen = model.frozen_variables
-        owner = {cp: i.name for i in model.instances for cp in i.control_points}
+        # the same freezes and instances: a point that is the very same object keeps its
+        # entry; else its entry is rebuilt when the point or its freezes or instance differ
+        context = (model.frozen, model.instances)
+        same = len(self._points_for) == 2 and all(
+            a is b for a, b in zip(self._points_for, context, strict=True))
+        frozen: Any = None
+        owner: dict[str, str] = {}
         out = []
+        points: dict[str, tuple[Any, dict[str, Any]]] = {}
         for c in model.control_points:
-            source = (c, f"{c.id}.t" in frozen, f"{c.id}.v" in frozen, owner.get(c.id))
-            out.append(self.cps.get(c.id, source, partial(_cp_entry, *source)))
-        self.cps.done()
+            hit = self._points.get(c.id)
+            if not (same and hit is not None and hit[0][0] is c):
+                if frozen is None:
+                    frozen = model.frozen_variables
+                    owner = {cp: i.name for i in model.instances for cp in i.control_points}
+                source = (c, f"{c.id}.t" in frozen, f"{c.id}.v" in frozen, owner.get(c.id))
+                if hit is None or hit[0] != source:
+                    hit = (source, _cp_entry(*source))
+            points[c.id] = hit
+            out.append(hit[1])
+        self._points, self._points_for = points, context
         return out
 
     def _constraints(self, model: Model) -> list[dict[str, Any]]:
