@@ -375,8 +375,8 @@ class Session:
         st = self._state
         sol = resolve(model, model.strategy, st.backend, targets=requested, domains=st.domains,
                       suspects=requested)
-        values = sol.model.assignment()
-        applied = {name: values[name] for name in requested}
+        moved = sol.model.cp[cp_id]
+        applied = {name: moved.t if name.endswith(".t") else moved.v for name in requested}
         if sol.changed:
             self._commit(f"move {cp_id}", _State(sol.model, st.backend, st.domains))
         return MoveResult(requested, applied, tuple(n for n in sol.changed if n not in applied))
