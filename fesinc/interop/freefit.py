@@ -81,23 +81,30 @@ class _Source:
 
 
 def _clip(poly: list[tuple[Num, Num]], d: int, c: Num, upper: bool) -> list[tuple[Num, Num]]:
-    """``poly`` cut by ``u + s d <= c`` (``upper``) or ``u + s d >= c``."""
-    out: list[tuple[Num, Num]] = []
+    """``poly`` cut by ``u + s d <= c`` (``upper``) or ``u + s d >= c`` (``poly`` itself
+    when no vertex is cut off). A vertex on the cut comes out once, not twice (the same
+    point set, fewer vertices to cut next time)."""
     if not poly:
-        return out
+        return []
+    vals = [u + s * d - c for u, s in poly] if upper else [c - u - s * d for u, s in poly]
+    if max(vals) <= 0:
+        return poly
+    out: list[tuple[Num, Num]] = []
+    add = out.append
     pu, ps = poly[-1]
-    pv = (pu + ps * d - c) if upper else (c - pu - ps * d)
-    for qu, qs in poly:
-        qv = (qu + qs * d - c) if upper else (c - qu - qs * d)
-        if qv <= 0:
-            if pv > 0:
-                t = pv / (pv - qv)
-                out.append((pu + t * (qu - pu), ps + t * (qs - ps)))
-            out.append((qu, qs))
-        elif pv <= 0:
+    pv = vals[-1]
+    for q, qv in zip(poly, vals, strict=True):
+        qu, qs = q
+        if (qv <= 0) != (pv <= 0):  # the edge crosses the cut
             t = pv / (pv - qv)
-            out.append((pu + t * (qu - pu), ps + t * (qs - ps)))
+            x = (pu + t * (qu - pu), ps + t * (qs - ps))
+            if not out or out[-1] != x:
+                add(x)
+        if qv <= 0 and (not out or out[-1] != q):
+            add(q)
         pu, ps, pv = qu, qs, qv
+    if len(out) > 1 and out[0] == out[-1]:
+        out.pop()
     return out
 
 
@@ -131,28 +138,44 @@ class _Search:
 
     def run(self) -> int:
         """Sweep the frames; the fewest vertices reaching the last sample."""
-        xs = self.xs
+        xs, ys, at, e, lo, hi, smax = self.xs, self.ys, self.at, self.e, self.lo, self.hi, \
+            self.smax
         x0, xn = xs[0], xs[-1]
         l0, h0 = self.full(x0)
         self.K[x0] = 1
-        first: _Source = _Source(x0, l0, h0, 2, self.smax)
+        first: _Source = _Source(x0, l0, h0, 2, smax)
         self.P[x0] = [(l0, h0, [])]
         sources: list[_Source] = [first]
         full_source: dict[int, _Source] = {}
         kprev = 1
         for b in range(x0 + 1, xn + 1):
-            lb, hb = self.full(b)
+            j = at.get(b)
+            if j is None:
+                lb, hb = lo, hi
+            else:
+                lb, hb = max(lo, ys[j] - e), min(hi, ys[j] + e)
             got: list[Piece] = []
             ranges: list[tuple[_Source, Num, Num]] = []
             keep: list[_Source] = []
+            cut: list[tuple[_Source, bool, bool]] = []  # the sources the sample at b cuts
             for src in sources:
                 if not src.alive or src.tag < kprev:
                     continue
-                keep.append(src)
-                w1, w2 = _range(src.poly, b - src.a)
-                w1, w2 = max(w1, lb), min(w2, hb)
+                d = b - src.a
+                vals = [u + sl * d for u, sl in src.poly]
+                w1, w2 = min(vals), max(vals)
+                up, down = w2 > hb, w1 < lb
+                if down:
+                    w1 = lb
+                if up:
+                    w2 = hb
                 if w1 > w2:
-                    continue
+                    if j is None:
+                        keep.append(src)
+                    continue  # else the sample at b leaves it no ray
+                keep.append(src)
+                if j is not None and (up or down):
+                    cut.append((src, up, down))
                 if src.tag == kprev:
                     got.append((w1, w2, [src]))
                 else:
@@ -160,7 +183,7 @@ class _Search:
             sources = keep
             if got:
                 kb = kprev
-                pieces = _merge(got)
+                pieces = _merge(got) if len(got) > 1 else got
             else:
                 kb = kprev + 1
                 pieces = [(lb, hb, [])]  # reached from anywhere at b-1
@@ -168,24 +191,27 @@ class _Search:
             self.K[b], self.P[b] = kb, pieces
             if kb == kprev:
                 self._dominate(ranges, pieces, b, kb + 1)
-            j = self.at.get(b)
-            if j is not None:  # the sample at b cuts every source that passes it
-                keep = []
-                for src in sources:
+            if cut:  # the sample at b cuts the sources whose rays pass it above or below
+                gone = False
+                for src, up, down in cut:
                     if not src.alive:
                         continue
                     d = b - src.a
-                    poly = _clip(_clip(src.poly, d, hb, True), d, lb, False)
-                    if poly:
-                        src.poly = poly
-                        keep.append(src)
-                sources = keep
+                    poly = src.poly
+                    if up:
+                        poly = _clip(poly, d, hb, True)
+                    if down:
+                        poly = _clip(poly, d, lb, False)
+                    src.poly = poly
+                    gone = gone or not poly
+                if gone:
+                    sources = [src for src in sources if src.poly]
             for p in pieces:
-                sources.append(_Source(b, p[0], p[1], kb + 1, self.smax))
+                sources.append(_Source(b, p[0], p[1], kb + 1, smax))
             old = full_source.get(kb + 2)
             if old is not None:
                 old.alive = False  # a later full source of the same depth sees all it sees
-            fs: _Source = _Source(b, lb, hb, kb + 2, self.smax)
+            fs: _Source = _Source(b, lb, hb, kb + 2, smax)
             full_source[kb + 2] = fs
             sources.append(fs)
             kprev = kb
@@ -200,8 +226,12 @@ class _Search:
         for src, w1, w2 in ranges:
             if src.tag != tag:
                 continue
-            low = next((p for p in pieces if p[0] - slack <= w1 <= p[1] + slack), None)
-            high = next((p for p in pieces if p[0] - slack <= w2 <= p[1] + slack), None)
+            low = high = None
+            for p in pieces:
+                if low is None and p[0] - slack <= w1 <= p[1] + slack:
+                    low = p
+                if high is None and p[0] - slack <= w2 <= p[1] + slack:
+                    high = p
             if low is not None and low is high:
                 src.alive = False
                 continue
