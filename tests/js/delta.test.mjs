@@ -4,6 +4,7 @@ import { test } from "node:test";
 import assert from "node:assert/strict";
 import { readFileSync } from "node:fs";
 import { applyDelta } from "../../fesinc/editor/static/delta.js";
+import { deltaMismatches } from "../../fesinc/editor/static/state.js";
 import { dragBody, bodyKey, draggedAt, previews } from "../../fesinc/editor/static/live.js";
 
 // written by the server (python tests/test_editor_delta.py): the first state of
@@ -82,4 +83,14 @@ test("previews: one in flight, only the newest position sent, never switched off
   assert.deepStrictEqual(draggedAt(d, c), { t: 1.4, v: 0.39 });
   to(1.5);
   assert.deepStrictEqual(asked, ["1.1", "1.4", "1.5"], "still live after a 5 s answer");
+});
+
+test("the shape of what a delta brought is checked without the rest of the state", () => {
+  for (const d of seq.deltas) assert.deepStrictEqual(deltaMismatches(d.changes), []);
+  const d = structuredClone(seq.deltas[0]);
+  d.changes.sub.cps.changed[0].t = "0.5";  // a wrong entry is found
+  d.changes.set.bogus = 1;
+  assert.deepStrictEqual(deltaMismatches(d.changes), ["state.bogus: not in the shape", "state.cps[0].t: string, not number"]);
+  assert.deepStrictEqual(deltaMismatches({ kind: "object", unset: ["fps"] }), ["state.fps: missing"]);
+  assert.deepStrictEqual(deltaMismatches(null), []);
 });

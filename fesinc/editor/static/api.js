@@ -31,21 +31,22 @@ async function whole() {
   return JSON.parse(text);
 }
 
-/** The state an answer leads to: its whole `state`, or its `delta` applied to the held one
- *  (the whole state fetched when it does not fit); null when nothing changed. */
+/** The state an answer leads to and the delta it came by: its whole `state` [st, null], or
+ *  its `delta` applied to the held one [st, delta] (the whole state fetched when it does not
+ *  fit); null when nothing changed. */
 async function stateOf(data) {
-  if (data.state && data.state.version !== undefined) return data.state;
+  if (data.state && data.state.version !== undefined) return [data.state, null];
   if (!data.delta) return null;
   if (held && data.delta.changes === null && data.delta.version === held.version) return null;
-  try { return applyDelta(held, data.delta); } catch (e) { return whole(); }
+  try { return [applyDelta(held, data.delta), data.delta]; } catch (e) { return [await whole(), null]; }
 }
 
 export const token = () => TOKEN;
 export const idle = () => queue;
 export const busy = () => pending > 0;
 
-/** Where the answers go: `state(st)` for every new state, `lost()` when the server is gone,
- *  `refused(msg)` on a 403. */
+/** Where the answers go: `state(st, delta)` for every new state (delta: what it came by, or
+ *  null for a whole state), `lost()` when the server is gone, `refused(msg)` on a 403. */
 export function onAnswers(h) { Object.assign(hooks, h); }
 
 /** One API call, queued behind the others; resolves to {status, data}. */
@@ -62,8 +63,8 @@ export function api(op, body) {
       let data, text = "";
       try { text = await res.text(); data = JSON.parse(text); } catch (e) { data = { error: `the editor answered ${res.status}` }; }
       if (get || data.state || data.delta) note(op, res, text, !!data.delta);
-      const st = await stateOf(get ? { state: data } : data);
-      if (st) { held = st; hooks.state(st); }
+      const got = await stateOf(get ? { state: data } : data);
+      if (got) { held = got[0]; hooks.state(...got); }
       if (res.status === 403) hooks.refused(data.error || "refused by the editor");
       return { status: res.status, data };
     } catch (e) {
@@ -99,7 +100,7 @@ export async function poll(accept) {
     if (!res.ok) return;
     const data = await res.json();
     if (data.unchanged || pending || !accept()) return;
-    const st = await stateOf(data.delta ? data : { state: data });
-    if (st && !pending && accept()) { held = st; hooks.state(st); }
+    const got = await stateOf(data.delta ? data : { state: data });
+    if (got && !pending && accept()) { held = got[0]; hooks.state(...got); }
   } catch (e) { /* the next poll tries again */ }
 }

@@ -11,7 +11,7 @@
  * audio), keymap.js, timing.js and face.js (pure helpers, unit-tested with node).
  */
 import { ui, takeState, selectOnly } from "./ui.js";
-import { mismatches, bound } from "./state.js";
+import { mismatches, deltaMismatches, bound } from "./state.js";
 import { api, ask as askServer, poll, onAnswers, idle, busy, token, traffic } from "./api.js";
 import { clampTo, clampShift, frameText, pastePoints, inBox } from "./timing.js";
 import * as score from "./score.js";
@@ -30,8 +30,8 @@ const snapFps = () => ($("snap").checked ? fps() : null);
 // ---------------------------------------------------------------- answers
 let noticeShown = null, editing = 0;  // edits in flight draw their answer once, themselves
 onAnswers({
-  state(st) {
-    const bad = mismatches(st);
+  state(st, delta) {
+    const bad = delta ? deltaMismatches(delta.changes) : mismatches(st);  // a delta: what it brought
     if (bad.length) status(`the editor sent a state this page does not understand: ${bad.slice(0, 3).join("; ")}`, "error");
     takeState(st);
     if (!ui.view.fitted) { fit(); ui.view.fitted = true; }

@@ -69,6 +69,23 @@ export function mismatches(value, shape = STATE_SHAPE, path = "state") {
   return out;
 }
 
+/** Where what a delta brought does not match `shape`: the fields it set, and the entries
+ *  of the lists and tables it changed (the rest was checked when it came). */
+export function deltaMismatches(changes, shape = STATE_SHAPE, path = "state") {
+  if (!changes) return [];
+  if (changes.kind === "list") return mismatches(changes.changed || [], shape, path);
+  if (changes.kind === "map") return mismatches(changes.changed || {}, shape, path);
+  const out = [];
+  for (const [k, x] of Object.entries(changes.set || {})) {
+    out.push(...(k in shape ? mismatches(x, shape[k], `${path}.${k}`) : [`${path}.${k}: not in the shape`]));
+  }
+  for (const [k, inner] of Object.entries(changes.sub || {})) {
+    out.push(...(k in shape ? deltaMismatches(inner, shape[k], `${path}.${k}`) : [`${path}.${k}: not in the shape`]));
+  }
+  for (const k of changes.unset || []) if (k in shape) out.push(`${path}.${k}: missing`);
+  return out;
+}
+
 /** The domain of a variable: {lo, hi, lo_text, hi_text} (null ends: infinite). */
 export function bound(state, variable) {
   return state.domains.bounds[variable] || { lo: null, hi: null, lo_text: null, hi_text: null };
