@@ -60,7 +60,7 @@ BOUNDER = "interval"  # the default outer bounder of neighbourhoods (bounds prop
 OUTER_RADIUS = 3  # neighbourhood of an outer backend's local domains
 SETTLE_ROUNDS = 4  # growth rounds of a group put back to its tentative values
 SETTLE_SIZE = 24  # and its largest size
-PUSH_SIZE = 32  # the most variables a push may move
+PUSH_SIZE = 32  # the most variables a push may move, and rows it may mend
 INF = float("inf")
 FLOAT_MARGIN = 1e-9  # relative: far beyond a row's rounding error in doubles
 
@@ -542,29 +542,33 @@ class _Witnesses:
         return False
 
     def _push(self, W: list[Fraction], i: int, x: Fraction) -> bool:
-        """Set ``W[i] = x`` and mend every row that breaks by moving one of its free
-        variables (each at most once) just onto the row's violated end, as a drag pushes
-        its neighbours; keep the change when every row of the moved ones holds (exactly),
-        then put back what can go back; undo it otherwise."""
+        """Set ``W[i] = x`` and mend every row that breaks by moving one of its other free
+        variables (not the one whose move broke it; one not moved yet if it can) just
+        onto the row's violated end, as a drag pushes its neighbours; keep the change when
+        every row of the moved ones holds (exactly), then put back what can go back; undo
+        it otherwise (a push of more than ``PUSH_SIZE`` variables or steps)."""
         p = self.placement
         graph, rows = p.graph, p.system.rows
         old = {i: W[i]}
         W[i] = x
-        queue = deque(r for r in graph.var_rows[i] if p.broken(r, W))
+        queue = deque((r, i) for r in graph.var_rows[i])
+        steps = 0
         while queue:
-            r = queue.popleft()
+            r, cause = queue.popleft()
             if not p.broken(r, W):
                 continue
             row = rows[r]
-            u = next((u for u in graph.row_vars[r] if u not in old and p.free(u)), None)
-            if u is None or len(old) >= PUSH_SIZE:
+            movable = [u for u in graph.row_vars[r] if u not in (i, cause) and p.free(u)]
+            u = next((u for u in movable if u not in old), movable[0] if movable else None)
+            steps += 1
+            if u is None or steps > PUSH_SIZE or (u not in old and len(old) >= PUSH_SIZE):
                 break
             value = row.value(W)
             end = row.lo if row.lo is not None and value < row.lo else row.hi
             assert end is not None
-            old[u] = W[u]
+            old.setdefault(u, W[u])
             W[u] += (end - value) / dict(row.terms)[u]
-            queue.extend(graph.var_rows[u])
+            queue.extend((q, u) for q in graph.var_rows[u] if q != r)
         else:
             if not any(p.broken(r, W) for v in old for r in graph.var_rows[v]):
                 self._pull_back(W, old, i)
