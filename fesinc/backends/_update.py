@@ -28,14 +28,15 @@ Every new or changed certificate is verified by the independent
 from __future__ import annotations
 
 import weakref
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, replace
 from fractions import Fraction
 
 import numpy as np
 
 from fesinc.backends import _highs
-from fesinc.backends._certify import certify_domains
+from fesinc.backends._certify import Certified, certify_domains
+from fesinc.backends._highs import Floats, Ints
 from fesinc.backends.base import Domains, deletion_filter
 from fesinc.certificates import Certificate, ProofStep, Witness, merged
 from fesinc.checker import Checker
@@ -236,6 +237,9 @@ class _Update:
         self.checker = old.checker.carried(new) if isinstance(old.checker, Checker) \
             else Checker(new)
         self.opened = 0  # ends recomputed (the rest carried over)
+        self._lifts: dict[int, tuple[Witness, Witness]] = {}  # local witness id -> lifted
+        self._start = 0  # the index in RADII where repairs start
+        self._low: tuple[_highs.Lowered, Ints, Ints] | None = None
 
     # --- which ends still hold ---------------------------------------------------------------
 
@@ -269,10 +273,9 @@ class _Update:
             first = first or w
         if first is None:  # no finite end anywhere: any point of the rows will do
             raise _NoWitness
-        values = first.full()
-        point = self._repair(values, {}, proven)
-        assert point is not None  # with ``proven``, _repair refuses or finds a point
-        return _derived(first, values, point)
+        repaired = self._repair(first, {}, proven)
+        assert repaired is not None  # with ``proven``, _repair refuses or finds a point
+        return repaired
 
     def _distinct(self) -> list[Witness]:
         """The old certificates' witnesses, each once, in the certificates' order."""
@@ -287,24 +290,22 @@ class _Update:
         return bool(row.violation(sum((c * values[self.names[i]] for i, c in row.terms),
                                       Fraction(0))))
 
-    def _repair(self, values: Mapping[str, Fraction], keep: Mapping[int, int],
-                proven: Mapping[EndKey, Certificate] | None) -> dict[str, Fraction] | None:
-        """``values`` re-solved on the smallest neighbourhood of the added rows they break
-        that has a solution with its border held, pushing each variable of ``keep``
-        towards its side (+1 up, -1 down: where its end was). None: no neighbourhood
-        has one. With ``proven``, an infeasible outer relaxation or component raises
-        :class:`Refused` instead."""
+    def _repair(self, w: Witness, keep: Mapping[int, int],
+                proven: Mapping[EndKey, Certificate] | None) -> Witness | None:
+        """``w`` re-solved on the smallest neighbourhood of the added rows it breaks that
+        has a solution with its border held, pushing each variable of ``keep`` towards
+        its side (+1 up, -1 down: where its end was); a witness derived from ``w``,
+        verified. None: no neighbourhood has one. With ``proven``, an infeasible outer
+        relaxation or component raises :class:`Refused` instead. The search starts at
+        the radius the last repair needed (one edit's repairs need alike)."""
+        values = w.full()
         seeds = {i for row in self.edit.added if self._breaks(row, values) for i, _ in row.terms}
-        for radius in RADII:
-            ball, whole = self.g.hood(seeds, radius)
-            fixed = {b: values[self.names[b]] for b in self._border(ball)}
-            inner = local(self.g, ball, fixed=fixed)
-            exact = self._solution(inner, {self.names[j]: s for j, s in keep.items()
-                                           if j in ball})
-            if exact is not None:
-                out = dict(values)
-                out.update((n, exact[n]) for n in inner.system.variables)
-                return out
+        for at in range(self._start, len(RADII)):
+            ball, whole = self.g.hood(seeds, RADII[at])
+            found = self._solution(ball, keep, w, values)
+            if found is not None:
+                self._start = at
+                return found
             if proven is None:
                 if whole:
                     return None
@@ -372,11 +373,10 @@ class _Update:
             if self.holds(w):
                 out[key] = (w, set())
                 continue
-            values = w.full()
-            point = self._repair(values, dict(keys), None)
-            assert point is not None  # the base repair found the system feasible
-            lost = {j for j, _ in keys if point[self.names[j]] != values[self.names[j]]}
-            out[key] = (_derived(w, values, point), lost)
+            repaired = self._repair(w, dict(keys), None)
+            assert repaired is not None  # the base repair found the system feasible
+            lost = {j for j, _ in keys if self.names[j] in repaired.changes}
+            out[key] = (repaired, lost)
         return out
 
     # --- the open ends -------------------------------------------------------------------------
@@ -392,26 +392,63 @@ class _Update:
         for radius in RADII:
             if not todo:
                 break
-            ball, whole = self.g.hood({j for j, _ in todo}, radius)
-            only = sorted({self.names[j] for j, _ in todo})
-            outer = local(self.g, ball, proven=proven)
-            got_out = certify_domains(outer.system, backend=self.backend, only=only)
-            got_in = got_out
-            if not whole:
-                inner = local(self.g, ball, fixed={b: values[self.names[b]]
-                                                   for b in outer.border})
-                got_in = certify_domains(inner.system, backend=self.backend, only=only)
-            if not got_in.feasible or not got_out.feasible:
-                raise BackendFailedError(f"{self.backend}: a neighbourhood of a feasible "
-                                         "system has no solution")
-            for key in sorted(todo):
-                cert = self._meet(key, got_in.certificates, got_out.certificates, outer, base)
-                if cert is not False:
-                    done[key] = cert if isinstance(cert, Certificate) else None
-                    todo.discard(key)
+            self._round(todo, done, radius, base, values, proven)
         if todo:
             raise BackendFailedError(f"{self.backend}: open ends left after the component")
         return done
+
+    def _round(self, todo: set[EndKey], done: dict[EndKey, Certificate | None],
+               radius: int | None, base: Witness, values: Mapping[str, Fraction],
+               proven: Mapping[EndKey, Certificate]) -> None:
+        """One neighbourhood radius: the outer relaxation's certificates where its witness
+        is a solution, then those the inner system's witnesses attain."""
+        ball, whole = self.g.hood({j for j, _ in todo}, radius)
+        outer = local(self.g, ball, proven=proven)
+        got_out = self._certified(outer.system, todo)
+        self._close(todo, done, lambda key: self._from_outer(key, got_out.certificates,
+                                                             outer, base))
+        if not todo:
+            return
+        got_in = got_out
+        if not whole:
+            inner = local(self.g, ball, fixed={b: values[self.names[b]] for b in outer.border})
+            got_in = self._certified(inner.system, todo)
+        self._close(todo, done, lambda key: self._meet(key, got_in.certificates,
+                                                       got_out.certificates, outer, base))
+
+    def _certified(self, system: LinearSystem, todo: set[EndKey]) -> Certified:
+        got = certify_domains(system, backend=self.backend,
+                              only=sorted({self.names[j] for j, _ in todo}))
+        if not got.feasible:
+            raise BackendFailedError(f"{self.backend}: a neighbourhood of a feasible system "
+                                     "has no solution")
+        return got
+
+    @staticmethod
+    def _close(todo: set[EndKey], done: dict[EndKey, Certificate | None],
+               attempt: Callable[[EndKey], Certificate | bool | None]) -> None:
+        """Try every open end; those ``attempt`` settles (a certificate, or None for an
+        infinite end) leave ``todo`` for ``done``."""
+        for key in sorted(todo):
+            cert = attempt(key)
+            if cert is not False:
+                done[key] = cert if isinstance(cert, Certificate) else None
+                todo.discard(key)
+
+    def _from_outer(self, key: EndKey, outer: Certs, loc: Local, base: Witness,
+                    ) -> Certificate | bool:
+        """The relaxation's own certificate when its witness, border included, is a
+        solution of the whole system (then no inner system is needed)."""
+        j, s = key
+        name = self.names[j]
+        cert = outer[name][1 if s > 0 else 0]
+        if cert is None:
+            return False
+        w = self._lifted(cert.witness, loc, base, border=True)
+        if not self.holds(w):
+            return False
+        return Certificate(name, "hi" if s > 0 else "lo", cert.value, w,
+                           global_proof(loc, cert.proof))
 
     def _meet(self, key: EndKey, inner: Certs, outer: Certs, loc: Local, base: Witness,
               ) -> Certificate | bool | None:
@@ -425,28 +462,84 @@ class _Update:
             return None
         if b is None or a.value != b.value:
             return False
-        wit = a.witness.full()
-        changes = {n: wit[n] for n in (self.names[i] for i in loc.ball) if base[n] != wit[n]}
-        return Certificate(name, "hi" if s > 0 else "lo", a.value, Witness(changes, base),
-                           global_proof(loc, b.proof))
+        return Certificate(name, "hi" if s > 0 else "lo", a.value,
+                           self._lifted(a.witness, loc, base), global_proof(loc, b.proof))
 
-    def _solution(self, inner: Local, push: Mapping[str, int] | None = None,
-                  ) -> dict[str, Fraction] | None:
-        """An exact solution of a neighbourhood system (maximising ``sum(s * x)`` over
-        ``push``), or None when it has none."""
+    def _lifted(self, local_witness: Witness, loc: Local, base: Witness, *,
+                border: bool = False) -> Witness:
+        """A neighbourhood's witness as a witness of the system: ``base`` with the ball's
+        values (and the border's, with ``border``); one per local witness (ends that
+        share one share the lifted one)."""
+        hit = self._lifts.get(id(local_witness))
+        if hit is not None and hit[0] is local_witness:
+            return hit[1]
+        wit = local_witness.full()
+        names = loc.system.variables if border else [self.names[i] for i in loc.ball]
+        changes = {n: wit[n] for n in names if base[n] != wit[n]}
+        lifted = Witness(changes, base)
+        self._lifts[id(local_witness)] = (local_witness, lifted)
+        return lifted
+
+    def _solution(self, ball: set[int], push: Mapping[int, int], w: Witness,
+                  values: Mapping[str, Fraction]) -> Witness | None:
+        """``w`` with the ball's values from an optimum of its neighbourhood (the border
+        held at ``values``, maximising ``sum(s * x)`` over ``push``): the simplest
+        rationals near the float point when the checker accepts them, else the exact
+        vertex; None when the neighbourhood has no solution."""
+        from fesinc.backends._certify import _rationalize
         from fesinc.backends.lp import exact_witness
 
-        system = inner.system
-        h, low = _highs.lp_of(system, {})
-        if low.crossed:
+        found = self._float_optimum(ball, push, values)
+        if found is None:
             return None
-        if push:
-            index = system.index
-            cols = np.array([index[n] for n in push], dtype=np.int32)
-            h.changeColsCost(len(cols), cols, np.array([-float(s) for s in push.values()]))
+        cols, x = found
+        names = [self.names[j] for j in cols]
+        quick = _derived(w, values, dict(zip(names, _rationalize(x), strict=True)))
+        if self.holds(quick):
+            return quick
+        inner = local(self.g, ball, fixed={b: values[self.names[b]] for b in self._border(ball)})
+        exact = exact_witness(inner.system, {}, x[np.searchsorted(cols, [self.index[n] for n in
+                                                                     inner.system.variables])],
+                              backend=self.backend)
+        return _derived(w, values, exact)
+
+    def _float_optimum(self, ball: set[int], push: Mapping[int, int],
+                       values: Mapping[str, Fraction]) -> tuple[Ints, Floats] | None:
+        """The float optimum of the rows around ``ball`` with the border held (columns
+        and the point, sorted by variable), cut straight from the system's float
+        lowering; None when HiGHS finds no solution."""
+        low, var_rows, var_ptr = self._lowered()
+        inside = np.array(sorted(ball), dtype=np.int64)
+        parts = [var_rows[var_ptr[i]:var_ptr[i + 1]] for i in inside.tolist()]
+        rows = np.unique(np.concatenate(parts)) if parts else np.zeros(0, dtype=np.int64)
+        ptr, idx, data = _highs.take_rows(low.indptr, low.indices, low.data, rows)
+        cols = np.union1d(idx, inside)
+        lo, hi = low.col_lo[cols].copy(), low.col_hi[cols].copy()
+        border = ~np.isin(cols, inside)
+        held = np.array([float(values[self.names[j]]) for j in cols[border].tolist()])
+        lo[border], hi[border] = held, held
+        if np.any(lo > hi + _highs.FEASIBILITY_TOLERANCE):
+            return None
+        cost = np.zeros(len(cols))
+        for j, side in push.items():
+            if j in ball:
+                cost[int(np.searchsorted(cols, j))] = -side
+        h = _highs.new_highs()
+        _highs.pass_model(h, lo, hi, ptr, np.searchsorted(cols, idx), data, low.row_lo[rows],
+                          low.row_hi[rows], cost)
         if _highs.run(h, doubt=("unbounded",)) != "optimal":
             return None
-        return exact_witness(system, {}, _highs.values(h), backend=self.backend)
+        return cols, _highs.values(h)
+
+    def _lowered(self) -> tuple[_highs.Lowered, Ints, Ints]:
+        """The new system in floats (built once per update) and its rows per variable."""
+        if self._low is None:
+            low = _highs.lower(self.new, {})
+            rid = _highs.row_ids(low.indptr)
+            order = np.argsort(low.indices, kind="stable")
+            ptr = np.searchsorted(low.indices[order], np.arange(len(self.names) + 1))
+            self._low = (low, rid[order], ptr)
+        return self._low
 
     # --- the whole ---------------------------------------------------------------------------
 
