@@ -298,10 +298,10 @@ def generate_chain_scene(n_cps: int, *, seed: int = 0, freezes: bool = False) ->
     :func:`generate_scene`, 40 CPs per 4-second cycle) follow each other over the whole
     take, however long: each expression starts a duration after the previous one's peak,
     its rise lasts a ratio of the previous expression's rise (``relative_duration``)
-    and its peak is a ratio of the previous peak (``relative_value``); each is tied the
-    same way to the same expression one cycle back. So the constraint graph is one
-    component from the first CP to the last, the case where domains cost the most
-    (the issue 12 benchmark). With ``freezes``, the first CP's time and every tenth
+    and its peak is a ratio of the previous peak (``relative_value``). So the
+    constraint graph is one component from the first CP to the last, and the relative
+    timing runs through all of it: the case where domains cost the most (the issue 12
+    benchmark). With ``freezes``, the first CP's time and every tenth
     expression's peak value are frozen. Parameters' neutral end points fill what the
     expressions leave of ``n_cps``.
 
@@ -345,8 +345,6 @@ def generate_chain_scene(n_cps: int, *, seed: int = 0, freezes: bool = False) ->
             if done:
                 _link(b, f"{prefix}after", done[-1][1], now[0])
                 _tie(b, prefix, done[-1], now)
-            if len(done) >= len(_SCHEDULE):
-                _tie(b, f"{prefix}cycle_", done[-len(_SCHEDULE)], now)
             if freezes and len(done) % 10 == 0:
                 b.frozen.append(f"{now[1]}.v")
             done.append(now)
