@@ -63,7 +63,18 @@ def drags(draw: st.DrawFn, model: Model) -> list[tuple[str, Fraction, Fraction]]
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.data())
 def test_drags_equal_the_definition(data: st.DataObject) -> None:
-    model = data.draw(small_models(consistent=True))
+    _drags_equal_the_definition(data, data.draw(small_models(consistent=True)))
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.data())
+def test_drags_pushing_chains_equal_the_definition(data: st.DataObject) -> None:
+    """More points and constraints: a drag pushes its neighbours along their rows."""
+    model = data.draw(small_models(max_cps=7, max_constraints=7, consistent=True))
+    _drags_equal_the_definition(data, model)
+
+
+def _drags_equal_the_definition(data: st.DataObject, model: Model) -> None:
     session = Session(model, BACKEND)
     for cp, t, v in data.draw(drags(model)):
         before = fresh(session.model)

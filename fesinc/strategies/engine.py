@@ -161,7 +161,8 @@ class _Placement:
         self.graph = _graph(system)
         self.names = system.variables
         self.index = system.index
-        self.previous = [x for c in model.control_points for x in (c.t, c.v)]
+        self.previous: list[Fraction] = derived(model, "values", lambda: [
+            x for c in model.control_points for x in (c.t, c.v)])
         self.tentative = list(self.previous)
         self.placed: dict[int, Fraction] = {}
         for name in model.frozen_variables:
@@ -209,9 +210,10 @@ class _Placement:
                     self.violated.discard(r)
 
     def changed(self) -> list[int]:
-        """The variables whose tentative value differs from the previous one."""
-        return [i for i, (x, p) in enumerate(zip(self.tentative, self.previous, strict=True))
-                if x is not p and x != p]
+        """The variables whose tentative value differs from the previous one (only a
+        placed one's can)."""
+        T, prev = self.tentative, self.previous
+        return sorted(i for i in self.placed if T[i] is not prev[i] and T[i] != prev[i])
 
 
 class _Neighbourhood:
@@ -464,7 +466,8 @@ class _Witnesses:
         self.tol = backend.capabilities.tolerance
         self.exact_kind = backend.capabilities.kind_for(placement.system) is not DomainKind.OUTER
         self.current: list[Fraction] | None = None
-        self.moved: Callable[[Iterable[int]], None] = lambda where: None
+        self.written: set[int] = set()  # where W may differ from the tentative values
+        self.on_move: Callable[[Iterable[int]], None] = lambda where: None
 
     def solved(self, system: LinearSystem, fixed: Mapping[str, Fraction], ball: set[int],
                base: list[Fraction]) -> list[Fraction] | None:
@@ -498,6 +501,7 @@ class _Witnesses:
             system, fixed = self.hood.inner(ball, p.tentative)
             W = self.solved(system, fixed, ball, p.tentative)
             if W is not None or whole:
+                self.written.update(ball)
                 return W
         return None
 
@@ -620,7 +624,7 @@ class _Witnesses:
             if found is not None:
                 self._pull_back(found, ball, i)
                 self.current = found
-                self.moved(ball)
+                self.moved((*ball, i))
                 return True
             if whole or (self.exact_kind and not inside):
                 return False
@@ -649,6 +653,12 @@ class _Witnesses:
             touched = broken | {r for u in back for r in graph.var_rows[u]}
             if not back:
                 break
+
+    def moved(self, where: Iterable[int]) -> None:
+        """``W`` changed at ``where`` (the walk is told)."""
+        where = tuple(where)
+        self.written.update(where)
+        self.on_move(where)
 
     def nudge(self, i: int, x: Fraction) -> Fraction:
         """A value the backend allowed that does not check exactly (a float end, an outer
@@ -780,10 +790,10 @@ class _Walk:
         W = self.witnesses.current
         assert W is not None
         prev, keys = p.previous, p.keys
-        self.heap = [(keys[i], i) for i, (w, x) in enumerate(zip(W, prev, strict=True))
-                     if w is not x and w != x and p.free(i)]
+        self.heap = [(keys[i], i) for i in self.witnesses.written
+                     if W[i] is not prev[i] and W[i] != prev[i] and p.free(i)]
         heapq.heapify(self.heap)
-        self.witnesses.moved = self._witness_moved
+        self.witnesses.on_move = self._witness_moved
         if oracle.exact:  # exact for the assignment so far: until the walk places one
             first = min((keys[i] for i in range(len(keys)) if p.free(i)), default=None)
         while self.heap and p.violated:
@@ -818,6 +828,7 @@ class _Walk:
             W = [Fraction(res.witness[n]) for n in p.names]
             if not evaluate(p.system, dict(zip(p.names, W, strict=True))):
                 self.witnesses.current = W
+                self.witnesses.written.update(range(len(W)))
 
     def finish(self) -> Solution:
         """The exact check of every row a changed variable is in; the new model."""
@@ -831,7 +842,13 @@ class _Walk:
         names = [p.names[i] for i in changed]
         new = self.model.with_assignment({p.names[i]: p.tentative[i] for i in changed},
                                          keep_system=True)
-        carry_order(self.model, new, self.strategy.order, {n.rpartition(".")[0] for n in names})
+        if new is not self.model:
+            carry_order(self.model, new, self.strategy.order,
+                        {n.rpartition(".")[0] for n in names})
+            values = list(p.previous)
+            for i in changed:
+                values[i] = p.tentative[i]
+            derived(new, "values", lambda: values)
         return Solution(new, tuple(names))
 
     def _broken_result(self, rows: list[int]) -> NoReturn:
