@@ -415,10 +415,16 @@ class _DomainOracle:
             if whole:
                 self.tighten(ball, inner)
                 return (ilo, ihi), radius
-            lo, hi = self.bounds[i]
-            needs = choice.needs(lo, hi, prev)
-            if all(ilo - self.tol <= x <= ihi + self.tol for x in needs):
-                return (max(lo, ilo), min(hi, ihi)), radius
+            for ask in (False, True):
+                if ask:  # the same ball's LP relaxation: tighter than propagation
+                    outer = self.ask(self.hood.outer(ball, self.bounds), {})
+                    if outer is None or outer.refuted:
+                        break
+                    self.tighten(ball, outer, outer=True)
+                lo, hi = self.bounds[i]
+                needs = choice.needs(lo, hi, prev)
+                if all(ilo - self.tol <= x <= ihi + self.tol for x in needs):
+                    return (max(lo, ilo), min(hi, ihi)), radius
         return self.component(i, W), None
 
     def outer_local(self, i: int) -> Bounds:
