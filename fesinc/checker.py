@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from fractions import Fraction
+from functools import cached_property
 from typing import Any
 
 from fesinc.certificates import Certificate, Certificates, ProofStep, Refutation, Witness
@@ -56,14 +57,13 @@ class ExactRows:
         self.system = system
         self.QQ = _qq()
         rows = system.rows
-        lengths = np.fromiter((len(r.terms) for r in rows), dtype=np.int64, count=len(rows))
-        self.indptr = np.zeros(len(rows) + 1, dtype=np.int64)
-        np.cumsum(lengths, out=self.indptr[1:])
-        self.indices = np.fromiter((i for r in rows for i, _ in r.terms), dtype=np.int64,
-                                   count=int(self.indptr[-1]))
-        self.has_lo = np.array([r.lo is not None for r in rows], dtype=bool)
-        self.has_hi = np.array([r.hi is not None for r in rows], dtype=bool)
+        csr = system.csr  # the rows' structure (which variable where); the numbers: below
+        self.indptr, self.indices = csr.indptr, csr.indices
+        lengths = np.diff(self.indptr)
+        self.has_lo, self.has_hi = csr.lo > -np.inf, csr.hi < np.inf
         self.row_index = {id(row): k for k, row in enumerate(rows)}
+        # the row of ``previous`` each row is (-1: a new row), when built from one
+        self.source = np.full(len(rows), -1, dtype=np.int64)
         if previous is not None and previous.system.variables == system.variables:
             self._convert_from(previous)
         else:
@@ -91,7 +91,9 @@ class ExactRows:
         import numpy as np
 
         rows = self.system.rows
-        old = np.array([previous.row_index.get(id(r), -1) for r in rows], dtype=np.int64)
+        old = np.fromiter((previous.row_index.get(id(r), -1) for r in rows), dtype=np.int64,
+                          count=len(rows))
+        self.source = old
         kept = old >= 0
         zero = self.q(ZERO)
         self.lo = np.full(len(rows), zero, dtype=object)
@@ -158,9 +160,6 @@ class Checker:
         self.system = system
         self.exact: ExactRows = ExactRows(system, None if previous is None else previous.exact)
         self.QQ = self.exact.QQ
-        self.by_origin: dict[str, list[Row]] = {}
-        for row in system.rows:
-            self.by_origin.setdefault(row.origin, []).append(row)
         # id -> (witness, QQ values, the rows it violates): a witness derived from another
         # is checked on the rows its changes touch; the others keep the base's verdict
         self._verified: dict[int, tuple[Witness, Any, frozenset[int]]] = {}
@@ -188,16 +187,23 @@ class Checker:
     def _carry(self, previous: Checker) -> None:
         import numpy as np
 
-        rows = self.system.rows
-        old_index = previous._row_index
-        fresh = np.array([k for k, r in enumerate(rows) if id(r) not in old_index],
-                         dtype=np.int64)
-        mapping = {k_old: self._row_index[id(r)] for k_old, r in enumerate(previous.system.rows)
-                   if id(r) in self._row_index}
+        source = self.exact.source
+        fresh = np.flatnonzero(source < 0)
+        now = np.full(len(previous.system.rows), -1, dtype=np.int64)  # old row -> new row
+        now[source[source >= 0]] = np.flatnonzero(source >= 0)
         for key, (w, values, bad) in previous._verified.items():
-            still = {mapping[k] for k in bad if k in mapping}
+            still = {int(now[k]) for k in bad if now[k] >= 0}
             still.update(self.exact.violated(values, fresh))
             self._verified[key] = (w, values, frozenset(still))
+
+    @cached_property
+    def by_origin(self) -> dict[str, list[Row]]:
+        """The system's rows by origin (for proof rows that are not the model's own
+        objects: the positive multiples)."""
+        out: dict[str, list[Row]] = {}
+        for row in self.system.rows:
+            out.setdefault(row.origin, []).append(row)
+        return out
 
     def q(self, x: Fraction) -> Any:
         """``x`` as an element of sympy's exact rational field ``QQ``."""

@@ -107,37 +107,53 @@ def _by_origin(system: LinearSystem, origins: set[str]) -> dict[str, list[Row]]:
 
 # --- the constraint graph ------------------------------------------------------------------------
 
+def _gather(ptr: Ints, data: Ints, keys: Ints) -> Ints:
+    """The entries ``data[ptr[k]:ptr[k + 1]]`` of every key, each once (sorted)."""
+    lengths = ptr[keys + 1] - ptr[keys]
+    starts = np.repeat(ptr[keys] - np.concatenate(([0], np.cumsum(lengths)[:-1])), lengths)
+    return np.unique(data[starts + np.arange(int(lengths.sum()))])
+
+
 class Graph:
-    """Rows per variable and variables per row of one system (built once per system)."""
+    """Rows per variable and variables per row of one system, as index arrays (from its
+    float lowering: built once per system, vectorised)."""
 
     def __init__(self, system: LinearSystem) -> None:
+        csr = system.csr
         self.system = system
-        self.row_vars: list[tuple[int, ...]] = [tuple(i for i, _ in r.terms) for r in system.rows]
-        self.var_rows: list[list[int]] = [[] for _ in system.variables]
-        for k, vs in enumerate(self.row_vars):
-            for i in vs:
-                self.var_rows[i].append(k)
+        self.row_ptr, self.row_vars = csr.indptr, csr.indices
+        lengths = np.diff(csr.indptr)
+        self.single = lengths == 1
+        order = np.argsort(csr.indices, kind="stable")
+        self.var_rows = np.repeat(np.arange(len(lengths), dtype=np.int64), lengths)[order]
+        self.var_ptr = np.searchsorted(csr.indices[order],
+                                       np.arange(len(system.variables) + 1))
+
+    def rows_of(self, variables: Iterable[int]) -> Ints:
+        """The rows with a variable in ``variables`` (sorted, each once)."""
+        keys = np.fromiter(variables, dtype=np.int64)
+        return _gather(self.var_ptr, self.var_rows, keys)
+
+    def vars_of(self, rows: Ints) -> Ints:
+        """The variables of ``rows`` (sorted, each once)."""
+        return _gather(self.row_ptr, self.row_vars, rows)
 
     def hood(self, seeds: Iterable[int], radius: int | None) -> tuple[set[int], bool]:
         """Variables within ``radius`` row-hops of ``seeds``; True when that is their whole
         component (no row leaves it)."""
-        ball = set(seeds)
-        frontier = list(ball)
+        inside = np.zeros(len(self.var_ptr) - 1, dtype=bool)
+        frontier = np.unique(np.fromiter(seeds, dtype=np.int64))
+        inside[frontier] = True
         hops = 0
-        while frontier:
+        while len(frontier):
+            reached = self.vars_of(_gather(self.var_ptr, self.var_rows, frontier))
+            new = reached[~inside[reached]]
             if radius is not None and hops >= radius:
-                return ball, not any(u not in ball for v in frontier for r in self.var_rows[v]
-                                     for u in self.row_vars[r])
+                return set(np.flatnonzero(inside).tolist()), not len(new)
             hops += 1
-            nxt = []
-            for v in frontier:
-                for r in self.var_rows[v]:
-                    for u in self.row_vars[r]:
-                        if u not in ball:
-                            ball.add(u)
-                            nxt.append(u)
-            frontier = nxt
-        return ball, True
+            inside[new] = True
+            frontier = new
+        return set(np.flatnonzero(inside).tolist()), True
 
 
 _GRAPHS: list[tuple[weakref.ref[LinearSystem], Graph]] = []
@@ -176,10 +192,12 @@ def local(g: Graph, ball: set[int], *, fixed: Mapping[int, Fraction] | None = No
     whole border and any pinned inside — held at those values. Outer (``proven``): the
     border bounded by its own bound rows and its proven ends."""
     system = g.system
-    rows = sorted({r for v in ball for r in g.var_rows[v]})
-    border = sorted({i for r in rows for i in g.row_vars[r]} - ball)
-    if proven is not None:
-        rows += sorted({r for b in border for r in g.var_rows[b] if len(g.row_vars[r]) == 1})
+    touching = g.rows_of(ball)
+    border = sorted(set(g.vars_of(touching).tolist()) - ball)
+    rows = touching.tolist()
+    if proven is not None and border:
+        around = g.rows_of(border)
+        rows += around[g.single[around]].tolist()
     used = sorted(ball | set(border))
     at = {old: new for new, old in enumerate(used)}
     out: list[Row] = []
@@ -318,7 +336,7 @@ class _Update:
         return None
 
     def _border(self, ball: set[int]) -> set[int]:
-        return {i for v in ball for r in self.g.var_rows[v] for i in self.g.row_vars[r]} - ball
+        return set(self.g.vars_of(self.g.rows_of(ball)).tolist()) - ball
 
     # --- refusals ------------------------------------------------------------------------------
 
@@ -565,7 +583,7 @@ class _Update:
                     todo.add((j, s))
                     continue
                 if w is not cert.witness:
-                    cert = replace(cert, witness=w)
+                    cert = Certificate(cert.variable, cert.end, cert.value, w, cert.proof)
                     rebased.append(cert)
                 pair[pick] = cert
             certs[name] = (pair[0], pair[1])

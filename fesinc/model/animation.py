@@ -575,7 +575,9 @@ def recompile(model: Model, previous: Model) -> LinearSystem:
     for req in model.requirements:
         rows += by_origin.get(req.id, [])
     rows += _freeze_rows(model, index)
-    return LinearSystem(old.variables, tuple(rows), old.resolution, old.frame)
+    system = LinearSystem(old.variables, tuple(rows), old.resolution, old.frame)
+    system.carry_csr(old)
+    return system
 
 
 def _same_frame(model: Model, previous: Model) -> bool:

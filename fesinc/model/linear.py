@@ -194,8 +194,30 @@ class LinearSystem:
     @cached_property
     def csr(self) -> CSR:
         """The float lowering shared by the numeric backends (built once per system)."""
+        return self._csr(None)
+
+    def carry_csr(self, previous: LinearSystem) -> None:
+        """Build :attr:`csr` from ``previous``'s where the rows are the same objects (a
+        system edited in place): only the other rows are converted to floats.
+
+        Parameters
+        ----------
+        previous
+            The system this one was edited from (its ``csr`` is used if built).
+
+        Returns
+        -------
+        None
+            ``csr`` is set (unless already built).
+        """
+        if "csr" not in self.__dict__ and "csr" in previous.__dict__:
+            self.__dict__["csr"] = self._csr(previous)
+
+    def _csr(self, previous: LinearSystem | None) -> CSR:
         import numpy as np
 
+        if previous is not None:
+            return _carried_csr(self, previous, previous.csr)
         n = len(self.rows)
         indptr = np.zeros(n + 1, dtype=np.int64)
         lengths = np.fromiter((len(r.terms) for r in self.rows), dtype=np.int64, count=n)
@@ -210,6 +232,36 @@ class LinearSystem:
         hi = np.fromiter((np.inf if r.hi is None else float(r.hi) for r in self.rows),
                          dtype=np.float64, count=n)
         return CSR(indptr, indices, data, lo, hi)
+
+
+def _carried_csr(system: LinearSystem, previous: LinearSystem, old: CSR) -> CSR:
+    """:attr:`LinearSystem.csr` of ``system`` gathered from ``old`` (``previous``'s) for the
+    rows both share by identity; the rest converted."""
+    import numpy as np
+
+    at = {id(r): k for k, r in enumerate(previous.rows)}
+    rows = system.rows
+    src = np.fromiter((at.get(id(r), -1) for r in rows), dtype=np.int64, count=len(rows))
+    lengths = np.fromiter((len(r.terms) for r in rows), dtype=np.int64, count=len(rows))
+    indptr = np.zeros(len(rows) + 1, dtype=np.int64)
+    np.cumsum(lengths, out=indptr[1:])
+    kept = src >= 0
+    total = int(indptr[-1])
+    pos = np.repeat(np.where(kept, old.indptr[np.maximum(src, 0)], 0) - indptr[:-1], lengths) \
+        + np.arange(total)
+    mask = np.repeat(kept, lengths)
+    indices = np.zeros(total, dtype=np.int64)
+    data = np.zeros(total, dtype=np.float64)
+    indices[mask], data[mask] = old.indices[pos[mask]], old.data[pos[mask]]
+    lo = np.where(kept, old.lo[np.maximum(src, 0)], 0.0)
+    hi = np.where(kept, old.hi[np.maximum(src, 0)], 0.0)
+    for k in np.flatnonzero(~kept).tolist():
+        r, start = rows[k], int(indptr[k])
+        for n, (i, c) in enumerate(r.terms):
+            indices[start + n], data[start + n] = i, float(c)
+        lo[k] = -np.inf if r.lo is None else float(r.lo)
+        hi[k] = np.inf if r.hi is None else float(r.hi)
+    return CSR(indptr, indices, data, lo, hi)
 
 
 @dataclass(frozen=True, slots=True)
