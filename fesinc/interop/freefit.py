@@ -27,7 +27,12 @@ polyline of ``k`` vertices that stays within the tolerance of every sample befor
   inside that source. (A long hold thus keeps one live source, not one per frame.)
 
 The search runs in floats over the tube widened by a relative ``1e-9`` (a relaxation,
-so it can only find *fewer* points than the exact optimum); the polyline is then
+so it can only find *fewer* points than the exact optimum). Long holds keep hundreds of
+sources of one depth alive (each cut at every sample: cost quadratic in the hold's
+length), so the first float search merges the sources older than :data:`MERGE_AGE`
+frames into the convex hull of their rays (a coarser relaxation; the merged source keeps
+its windows for the walk back); should its path fail, the unmerged search runs. The
+polyline is then
 rebuilt backwards, each value the shortest decimal near the middle of its feasible
 interval, and **checked exactly** against the true tolerance in integers
 (:func:`check`). A polyline that passes with the relaxation's count is optimal.
@@ -54,6 +59,11 @@ Num = Any
 RELAX = 1e-9
 #: Slack allowed when a float source is found dominated (far below :data:`RELAX`).
 DOMINATION_SLACK = 1e-14
+#: The first float search merges the sources of one depth older than this many frames
+#: into their convex hull (:meth:`_Search.merge_old`), once a frame has more than
+#: :data:`MERGE_SOURCES`; should its path fail the exact check, the unmerged search runs.
+MERGE_AGE = 40
+MERGE_SOURCES = 20
 
 
 @dataclass(frozen=True, slots=True)
@@ -72,12 +82,19 @@ class _Source:
     vertex count a segment from it reaches); ``poly`` the admissible (value, slope) pairs
     for the samples passed so far, a convex polygon as a vertex list."""
 
-    __slots__ = ("a", "alive", "poly", "tag", "u1", "u2")
+    __slots__ = ("a", "alive", "born", "members", "poly", "tag", "u1", "u2")
 
     def __init__(self, a: int, u1: Num, u2: Num, tag: int, smax: Num) -> None:
         self.a, self.u1, self.u2, self.tag = a, u1, u2, tag
         self.poly: list[tuple[Num, Num]] = [(u1, -smax), (u2, -smax), (u2, smax), (u1, smax)]
         self.alive = True
+        self.born = a  # the frame of its newest window (a merged source: of its members)
+        #: A merged source (:meth:`_Search.merge_old`): the windows ``(a, u1, u2)`` it holds.
+        self.members: list[tuple[int, Num, Num]] | None = None
+
+    def windows(self) -> list[tuple[int, Num, Num]]:
+        """The windows ``(frame, u1, u2)`` its rays start from."""
+        return self.members if self.members is not None else [(self.a, self.u1, self.u2)]
 
 
 def _clip(poly: list[tuple[Num, Num]], d: int, c: Num, upper: bool) -> list[tuple[Num, Num]]:
@@ -127,6 +144,8 @@ class _Search:
         self.at = {x: j for j, x in enumerate(xs)}
         self.smax = hi - lo + 1
         self.K: dict[int, int] = {}
+        #: Merge sources older than this many frames (:meth:`merge_old`); None: never.
+        self.merge_age: int | None = None
         self.P: dict[int, list[Piece]] = {}
 
     def full(self, f: int) -> tuple[Num, Num]:
@@ -214,8 +233,36 @@ class _Search:
             fs: _Source = _Source(b, lb, hb, kb + 2, smax)
             full_source[kb + 2] = fs
             sources.append(fs)
+            if self.merge_age is not None and len(sources) > MERGE_SOURCES:
+                sources = self.merge_old(sources, b, self.merge_age)
             kprev = kb
         return self.K[xn]
+
+    def merge_old(self, sources: list[_Source], b: int, age: int) -> list[_Source]:
+        """``sources`` with those of one depth whose windows are all older than ``age``
+        frames replaced by one source: the convex hull of their rays (a relaxation: it
+        holds every ray they hold, and more), which remembers their windows for the walk
+        back. Long holds keep hundreds of such sources alive, each cut at every sample."""
+        old: dict[int, list[_Source]] = {}
+        out: list[_Source] = []
+        for src in sources:
+            if not src.alive:
+                continue
+            if b - src.born > age:
+                old.setdefault(src.tag, []).append(src)
+            else:
+                out.append(src)
+        for tag, group in old.items():
+            if len(group) == 1:
+                out.extend(group)
+                continue
+            merged: _Source = _Source(b, group[0].u1, group[0].u2, tag, self.smax)
+            merged.poly = _hull(sorted({(u + sl * (b - src.a), sl)
+                                        for src in group for u, sl in src.poly}))
+            merged.born = max(src.born for src in group)
+            merged.members = [w for src in group for w in src.windows()]
+            out.append(merged)
+        return out
 
     def _dominate(self, ranges: list[tuple[_Source, Num, Num]], pieces: list[Piece], b: int,
                   tag: int) -> None:
@@ -243,18 +290,19 @@ class _Search:
             if not src.poly:
                 src.alive = False
 
-    def start_values(self, src: _Source, b: int, w: Num) -> tuple[Num, Num]:
-        """The values ``u`` in ``src`` whose segment to ``(b, w)`` passes every sample
-        between (an interval; empty when lo > hi)."""
-        ulo, uhi = src.u1, src.u2
-        dist = b - src.a
-        for j in range(_next(self.xs, src.a), len(self.xs)):
+    def start_values(self, window: tuple[int, Num, Num], b: int, w: Num) -> tuple[Num, Num]:
+        """The values ``u`` in ``window`` (``(a, u1, u2)``: ``[u1, u2]`` at frame ``a``)
+        whose segment to ``(b, w)`` passes every sample between (an interval; empty when
+        lo > hi)."""
+        a, ulo, uhi = window
+        dist = b - a
+        for j in range(_next(self.xs, a), len(self.xs)):
             x = self.xs[j]
             if x >= b:
                 break
             # value at x: u (b - x)/dist + w (x - src.a)/dist, within [y - e, y + e]
             cu = b - x
-            base = w * (x - src.a)
+            base = w * (x - a)
             lo_u = ((self.ys[j] - self.e_back) * dist - base) / cu
             hi_u = ((self.ys[j] + self.e_back) * dist - base) / cu
             ulo, uhi = max(ulo, lo_u), min(uhi, hi_u)
@@ -324,17 +372,36 @@ def _rebuild(search: _Search, xn: int, choose: Callable[[Num, Num], Fraction],
             f, k = f - 1, k - 1
             w = choose(*(_widest(search.P[f]) if k == search.K[f] else search.full(f)))
             continue
-        best: tuple[Any, Any, _Source] | None = None
+        best: tuple[Any, Any, int] | None = None
         for src in piece[2]:
-            u1, u2 = search.start_values(src, f, wn)
-            if u1 <= u2 and (best is None or u2 - u1 > best[1] - best[0]):
-                best = (u1, u2, src)
+            for window in src.windows():
+                u1, u2 = search.start_values(window, f, wn)
+                if u1 <= u2 and (best is None or u2 - u1 > best[1] - best[0]):
+                    best = (u1, u2, window[0])
         if best is None:
             raise ArithmeticError("no source reaches the chosen value")
-        w, f, k = choose(best[0], best[1]), best[2].a, k - 1
+        w, f, k = choose(best[0], best[1]), best[2], k - 1
     frames.reverse()
     values.reverse()
     return frames, values
+
+
+def _hull(pts: list[tuple[Num, Num]]) -> list[tuple[Num, Num]]:
+    """The convex hull of sorted, distinct points, counter-clockwise (Andrew's monotone
+    chain)."""
+    if len(pts) <= 2:
+        return pts
+
+    def chain(points: list[tuple[Num, Num]]) -> list[tuple[Num, Num]]:
+        out: list[tuple[Num, Num]] = []
+        for pu, ps in points:
+            while len(out) >= 2 and ((out[-1][0] - out[-2][0]) * (ps - out[-2][1])
+                                     - (out[-1][1] - out[-2][1]) * (pu - out[-2][0])) <= 0:
+                out.pop()
+            out.append((pu, ps))
+        return out
+
+    return chain(pts)[:-1] + chain(pts[::-1])[:-1]
 
 
 def _widest(pieces: list[Piece]) -> tuple[Any, Any]:
@@ -393,22 +460,25 @@ def fit_free(xs: Sequence[int], ys: Sequence[Fraction], tolerance: Fraction,
     scale = float(high - low) or 1.0
     fys = [float(y) for y in ys]
     fe = float(tol) + RELAX * scale
-    fsearch: _Search = _Search(xs, fys, fe, float(low) - RELAX * scale,
-                                      float(high) + RELAX * scale, DOMINATION_SLACK * scale)
-    count = fsearch.run()
 
     def pick(a: float, b: float) -> Fraction:
         return min(max(_near_middle(a, b), low), high)
 
-    fsearch.e_back = float(tol)
-    try:
-        frames, values = _rebuild(fsearch, xs[-1], pick, float)
-    except ArithmeticError:  # the float walk met a tie: solve on its frames exactly
-        frames = []
-    if len(frames) == count:
-        err = check(xs, ys, frames, values)
-        if err <= tol and all(low <= v <= high for v in values):
-            return FreeFit(tuple(frames), tuple(values), err)
+    for merge_age in (MERGE_AGE, None):  # merged old sources first: a coarser relaxation
+        fsearch: _Search = _Search(xs, fys, fe, float(low) - RELAX * scale,
+                                   float(high) + RELAX * scale, DOMINATION_SLACK * scale)
+        fsearch.merge_age = merge_age
+        count = fsearch.run()
+        fsearch.e_back = float(tol)
+        try:
+            frames, values = _rebuild(fsearch, xs[-1], pick, float)
+        except ArithmeticError:  # the float walk met a tie (or a merged ray no window has)
+            frames = []
+        if len(frames) == count:
+            err = check(xs, ys, frames, values)
+            if err <= tol and all(low <= v <= high for v in values):
+                return FreeFit(tuple(frames), tuple(values), err)
+    # the finest float search failed: solve on its frames exactly, else search exactly
     on = _on_frames(xs, ys, tol, low, high, _path_frames(fsearch, xs[-1]))
     if on is not None and len(on.frames) == count:
         return on
@@ -447,7 +517,7 @@ def _on_frames(xs: Sequence[int], ys: Sequence[Fraction], tol: Fraction, low: Fr
     w = _near_middle(u1, u2)
     values = [w]
     for src, b in zip(reversed(spans), reversed(frames[1:]), strict=True):
-        a1, a2 = search.start_values(src, b, w)
+        a1, a2 = search.start_values((src.a, src.u1, src.u2), b, w)
         w = _near_middle(a1, a2)
         values.append(w)
     values.reverse()
