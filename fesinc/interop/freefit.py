@@ -32,9 +32,8 @@ sources of one depth alive (each cut at every sample: cost quadratic in the hold
 length), so the first float search merges the sources older than :data:`MERGE_AGE`
 frames into the convex hull of their rays (a coarser relaxation; the merged source keeps
 its windows for the walk back); should its path fail, the unmerged search runs. The
-polyline is then
-rebuilt backwards, each value the shortest decimal near the middle of its feasible
-interval, and **checked exactly** against the true tolerance in integers
+polyline is then rebuilt backwards, each value the shortest decimal near the middle of
+its feasible interval, and **checked exactly** against the true tolerance in integers
 (:func:`check`). A polyline that passes with the relaxation's count is optimal.
 Should it fail (ties exactly at the tolerance, tolerance 0), the same search runs in
 exact rationals instead, whose result always passes.
