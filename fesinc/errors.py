@@ -80,11 +80,14 @@ class InconsistentError(FesincError):
     """An operation refused because it would make the constraints inconsistent.
 
     ``conflict`` is the conflicting set of constraint ids (irreducible where the
-    backend can give one), empty when the backend cannot explain.
+    backend can give one), empty when the backend cannot explain; ``explained_by``
+    names the backend whose judgement found it (``""``: not recorded).
     """
 
-    def __init__(self, message: str, *, conflict: Sequence[str] = ()) -> None:
+    def __init__(self, message: str, *, conflict: Sequence[str] = (),
+                 explained_by: str = "") -> None:
         self.conflict = tuple(conflict)
+        self.explained_by = explained_by
         detail = f" (conflicting: {', '.join(self.conflict)})" if self.conflict else ""
         super().__init__(message + detail)
 

@@ -261,35 +261,38 @@ class Session:
                 carried = updated_domains(before.domains, system, edit, backend=backend.name)
             except Refused as refused:
                 raise InconsistentError(f"{what} would make the constraints inconsistent",
-                                        conflict=refused.conflict) from None
+                                        conflict=refused.conflict,
+                                        explained_by=backend.name) from None
             if carried is not None:
                 return carried
         d = (backend.domains(system, certify=True) if certifies  # type: ignore[call-arg]
              else backend.domains(system))
         if d.status is Status.INFEASIBLE:
+            conflict, by = self._conflict(system, backend, d)
             raise InconsistentError(f"{what} would make the constraints inconsistent",
-                                    conflict=self._conflict(system, backend, d))
+                                    conflict=conflict, explained_by=by)
         return d
 
     @staticmethod
-    def _conflict(system: LinearSystem, backend: Backend, d: Domains) -> tuple[str, ...]:
-        """The conflicting origins: the backend's own when it promises irreducible ones;
-        else its set (or the whole system) reduced by an available backend that explains
-        irreducibly; else its set shrunk by a deletion filter with its own judgement;
-        else none — never a guess."""
+    def _conflict(system: LinearSystem, backend: Backend, d: Domains,
+                  ) -> tuple[tuple[str, ...], str]:
+        """The conflicting origins and the backend that found them: the backend's own
+        when it promises irreducible ones; else its set (or the whole system) reduced by
+        an available backend that explains irreducibly; else its set shrunk by a
+        deletion filter with its own judgement; else none — never a guess."""
         found = d.conflict or backend.feasible(system).conflict
         if found and backend.capabilities.irreducible:
-            return tuple(found)
+            return tuple(found), backend.name
         within = system.only(found) if found else system
         for name in accepting(within):
             other = get(name)
             if other.capabilities.irreducible and other.name != backend.name:
                 explained = other.feasible(within)
                 if explained.status is Status.INFEASIBLE and explained.conflict:
-                    return tuple(explained.conflict)
+                    return tuple(explained.conflict), other.name
         if found and len(found) <= FILTER_LIMIT:
-            return _origins_conflict(system, backend, tuple(found))
-        return tuple(found)
+            return _origins_conflict(system, backend, tuple(found)), backend.name
+        return tuple(found), backend.name
 
     def _solved(self, model: Model, backend: Backend, what: str,
                 before: _State | None = None) -> _State:
@@ -912,8 +915,9 @@ class Session:
             system = model.system.with_fixed(fixed)
             refused = Domains(Status.INFEASIBLE, st.backend.name, st.domains.kind,
                               conflict=result.conflict)
+            conflict, by = self._conflict(system, st.backend, refused)
             raise InconsistentError(f"{label} would break the constraints",
-                                    conflict=self._conflict(system, st.backend, refused))
+                                    conflict=conflict, explained_by=by)
         try:
             sol = resolve(model, model.strategy, st.backend, fixed=fixed, domains=st.domains,
                           suspects=fixed)

@@ -136,3 +136,20 @@ def test_a_refused_edit_names_an_irreducible_conflict(seed: int) -> None:
         updated_domains(domains, system, edit, backend="lp")
     assert "impossible" in refused.value.conflict
     _check_refusal(system, refused.value.conflict)
+
+
+def test_the_session_refuses_from_the_carried_certificates_and_says_who_explained() -> None:
+    from fesinc.errors import InconsistentError
+    from fesinc.session import Session
+
+    s = Session(generate_scene(60, seed=4), "lp")
+    before = s.domains
+    a, b = s.model.control_points[2].id, s.model.control_points[8].id
+    d = s.model.cp[b].t - s.model.cp[a].t
+    never = Duration(id="never", interval=Interval(d + 90, d + 91), from_cp=a, to_cp=b)
+    with pytest.raises(InconsistentError) as refused:
+        s.add_constraint(never)
+    assert "never" in refused.value.conflict and refused.value.explained_by == "lp"
+    assert s.domains is before and not s.can_undo
+    edited = replace(s.model, constraints=(*s.model.constraints, never))
+    _check_refusal(recompile(edited, s.model), refused.value.conflict)
