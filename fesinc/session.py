@@ -12,6 +12,14 @@ set of row origins (irreducible when the backend's conflicts are, or after a
 deletion filter), and leaves model, domains, backend and history exactly as they
 were. A move never changes the system (the domains keep the CP order), so it
 reuses the domains: a drag costs a clamp and a re-solve.
+
+With a backend that certifies (``lp``, ``exact``), the domains carry their
+certificates, and an edit costs what it changes: the model's rows are edited in
+place (:func:`~fesinc.model.animation.recompile`), every end whose proof uses no
+removed row and whose witness still solves the edited rows keeps its certificate,
+only the others are certified again on neighbourhoods of the edit, and a refusal's
+conflict comes from the Farkas certificate of the edit's neighbourhood
+(:mod:`fesinc.backends._update`) — the same domains as a computation from scratch.
 """
 
 from __future__ import annotations
