@@ -15,7 +15,7 @@ import { mismatches, deltaMismatches, bound } from "./state.js";
 import { api, ask as askServer, poll, onAnswers, idle, busy, token, traffic } from "./api.js";
 import { clampTo, clampShift, frameText, pastePoints, inBox } from "./timing.js";
 import * as score from "./score.js";
-import { render, tx, xt, vy, yv, svgPoint, laneAt, param, fit, zoomAt, clampView, frameTimes, LABEL_W, PAD, isShown, vrange, updatePlayhead } from "./score.js";
+import { render, redrawDrag, tx, xt, vy, yv, svgPoint, laneAt, param, fit, zoomAt, clampView, frameTimes, LABEL_W, PAD, isShown, vrange, updatePlayhead } from "./score.js";
 import * as panels from "./panels.js";
 import { status, act } from "./panels.js";
 import { drawFace, loadAudio, syncAudio, audioTime } from "./preview.js";
@@ -72,7 +72,7 @@ async function edit(op, body, done, settle) {
 
 // ---------------------------------------------------------------- live re-solve of a drag
 const live = previews({ ask: (body) => askServer("preview", body), drag: () => ui.drag,
-  point: (id) => ui.cpById.get(id), shown: render, enabled: () => $("live").checked, times: ui.timings.preview });
+  point: (id) => ui.cpById.get(id), shown: redrawDrag, enabled: () => $("live").checked, times: ui.timings.preview });
 const dragBody = (d) => liveBody(d, ui.cpById.get(d.id));
 const requestPreview = live.request;
 
@@ -173,7 +173,7 @@ function onPointerMove(ev) {
     const sameT = Math.abs(px - d.x0) < 3, sameV = Math.abs(py - d.y0) < 3;
     d.t = sameT ? c.t : ct.x; d.tText = sameT ? c.t_text : ct.text; d.limitT = sameT ? null : ct.limit;
     d.v = sameV ? c.v : cv.x; d.vText = sameV ? c.v_text : cv.text; d.limitV = sameV ? null : cv.limit;
-    render();
+    redrawDrag();
     ui.timings.feedback.push(performance.now() - ev.timeStamp);
     requestPreview();
     if (ui.selected === d.id && $("insp-t")) { $("insp-t").value = d.tText; $("insp-v").value = d.vText; }

@@ -193,7 +193,7 @@ export function render() {
     el("rect", { class: `lane-bg${i % 2 ? " alt" : ""}${ui.locked.has(p.name) ? " locked" : ""}`, x: 0, y: laneTop(i),
       width, height: laneH, "data-lane": p.name }, svg);
   });
-  const plot = el("g", { "clip-path": "url(#plot-clip)" }, svg);
+  const plot = el("g", { "clip-path": "url(#plot-clip)", id: "plot" }, svg);
   const step = tickStep(plotW() / (ui.view.t1 - ui.view.t0), S.fps);
   for (let t = Math.ceil(ui.view.t0 / step) * step; t <= ui.view.t1 + 1e-9; t += step) {
     const x = tx(t), major = Math.abs(t / (step * 5) - Math.round(t / (step * 5))) < 1e-6;
@@ -333,6 +333,47 @@ export function render() {
   ui.lastRender = performance.now() - started;
 }
 
+/** Redraw a point's drag: on a big scene (more than CULL points), after the drag's first
+ *  full redraw, only what the drag moves — the lanes of the dragged point and of the
+ *  previewed ones (their curves and points), the dragged point's bars and its tip; the
+ *  links and bar ends of the selection are hidden until the release redraws it all. */
+let dragDrawn = null, dragLanes = new Set();
+export function redrawDrag() {
+  const d = ui.drag, S = ui.S;
+  if (!S || S.cps.length <= CULL || !d || !d.moved || dragDrawn !== d || !$("plot")) {
+    render();
+    dragDrawn = d && d.moved ? d : null; dragLanes = new Set();
+    return;
+  }
+  const c0 = ui.cpById.get(d.id), lanes = new Set([c0.parameter, ...dragLanes]);
+  for (const id of Object.keys(d.preview || {})) if (ui.cpById.has(id)) lanes.add(ui.cpById.get(id).parameter);
+  for (const name of lanes) {
+    const g = document.querySelector(`#plot g[data-param="${CSS.escape(name)}"]`);
+    const pts = lanePoints(name);
+    if (!g || !pts.length) continue;  // a lane out of view
+    const first = pts[0], last = pts[pts.length - 1];
+    g.querySelector("polyline.curve").setAttribute("points", pts.map((c) => `${tx(c.t)},${vy(name, c.v)}`).join(" "));
+    g.querySelector("path.curve-ext").setAttribute("d",
+      `M${tx(0)},${vy(name, first.v)}H${tx(first.t)}M${tx(last.t)},${vy(name, last.v)}H${tx(S.duration)}`);
+    for (const c of pts) {
+      const e = document.getElementById(`cp-${c.id}`);
+      if (!e) continue;
+      const x = tx(c.t), y = vy(name, c.v);
+      if (e.tagName === "rect") { e.setAttribute("x", x - 6); e.setAttribute("y", y - 6); } else { e.setAttribute("cx", x); e.setAttribute("cy", y); }
+      e.classList.toggle("previewed", !!c.previewed);
+    }
+  }
+  const at = draggedAt(d, c0), x = tx(at.t), y = vy(c0.parameter, at.v);
+  const bt = document.querySelector(`[data-dom="${CSS.escape(d.id)}.t"]`), bv = document.querySelector(`[data-dom="${CSS.escape(d.id)}.v"]`);
+  if (bt) bt.setAttribute("y", y - +bt.getAttribute("height") / 2);
+  if (bv) bv.setAttribute("x", x - +bv.getAttribute("width") / 2);
+  for (const e of document.querySelectorAll("#plot .dom-cap, #plot path.link, #drag-tip-g")) e.remove();
+  drawDragTip($("plot"));
+  dragLanes = new Set([...lanes].filter((name) => name === c0.parameter ||
+    Object.keys(d.preview || {}).some((id) => ui.cpById.has(id) && ui.cpById.get(id).parameter === name)));
+  updatePlayhead();
+}
+
 /** Which lanes to draw: on a big scene (more than CULL points) only those in the scrolled
  *  view and one lane either side (scrolling redraws); on a small one, all of them. */
 const CULL = 400;
@@ -357,7 +398,8 @@ function tip(g, x, y, text, id) {
   el("text", { class: "drag-tip-text", x: bx + 6, y: by + 13, id }, g).textContent = text;
 }
 
-function drawDragTip(g) {
+function drawDragTip(plot) {
+  const g = el("g", { id: "drag-tip-g" }, plot);
   const d = ui.drag, c = ui.cpById.get(d.id), at = draggedAt(d, c);
   const x = tx(at.t), y = vy(c.parameter, at.v);
   tip(g, x, y, `t ${fmt(at.t)}  v ${fmt(at.v)}${d.limitT || d.limitV ? "  ⟂ domain end" : ""}`, "drag-tip");
