@@ -40,14 +40,14 @@ def _fit_all(rec: Recording, free: bool) -> int:
 
 def table() -> str:
     lines = ["| file | samples | on samples | quantised (issue) | free vertices | free vs "
-             "quantised | fit time (free) |", "|---|---|---|---|---|---|---|"]
+             "quantised | fit CPU (free) |", "|---|---|---|---|---|---|---|"]
     for name in sorted(QUANTISED):
         rec = read_fap(DATA / f"{name}.fap")
         samples = sum(len(tr.samples) for tr in rec.tracks)
         ons = _fit_all(rec, free=False)
-        start = time.perf_counter()
+        start = time.process_time()  # CPU time: the machine is shared
         free = _fit_all(rec, free=True)
-        took = time.perf_counter() - start
+        took = time.process_time() - start
         q = QUANTISED[name]
         lines.append(f"| {name}.fap | {samples} | {ons} ({ons / samples:.1%}) | {q} | "
                      f"{free} ({free / samples:.1%}) | {free - q:+d} ({(free - q) / q:+.1%}) "
