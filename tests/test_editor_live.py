@@ -3,12 +3,19 @@
 shows the dragged point where the release puts it and never switches itself off, and
 the page-side timings are printed (preview round trip, release -> redrawn, bytes per
 update). Timings are printed, not asserted: they depend on the machine and on the engine.
+The editor runs as ``fesinc edit`` does, in a process of its own (in the test's process
+it would share its interpreter with the browser's driver).
 """
 
 from __future__ import annotations
 
+import os
 import statistics
+import subprocess
+import sys
 from collections.abc import Iterator
+from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import pytest
@@ -18,6 +25,35 @@ from fesinc.testing.scenes import generate_scene
 from tests.test_editor_browser import CHROMIUM, Running, browser  # noqa: F401
 
 pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed")
+ROOT = Path(__file__).resolve().parent.parent
+
+
+class Served(Running):
+    """A page on ``fesinc edit PATH`` run in its own process (stopped by :meth:`close`)."""
+
+    def __init__(self, browser: Any, path: Path, *, width: int, height: int) -> None:  # noqa: F811
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+            [str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])])}
+        self.proc = subprocess.Popen(
+            [sys.executable, "-c", "from fesinc.cli import main; main()", "edit", str(path),
+             "--no-browser"], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+            env=env)
+        assert self.proc.stdout is not None
+        url = self.proc.stdout.readline().strip()
+        assert url.startswith("http://127.0.0.1:"), url
+        self.path = path
+        self.server = SimpleNamespace(url=url)  # type: ignore[assignment]
+        self.context = browser.new_context(viewport={"width": width, "height": height},
+                                           bypass_csp=True)
+        self.page = self.context.new_page()
+        self.errors: list[str] = []
+        self.page.on("pageerror", lambda e: self.errors.append(str(e)))
+        self.open()
+
+    def close(self) -> None:
+        self.context.close()
+        self.proc.terminate()
+        self.proc.wait(timeout=30)
 
 
 @pytest.fixture(scope="module", params=[1000, 4000], ids=["1000 points", "4000 points"])
@@ -26,7 +62,7 @@ def scene(request: pytest.FixtureRequest, browser: Any,  # noqa: F811
     n = int(request.param)
     path = tmp_path_factory.mktemp("live") / "scene.json"
     save(generate_scene(n, seed=3), path)
-    run = Running(browser, path, width=1600, height=960)
+    run = Served(browser, path, width=1600, height=960)
     try:
         yield n, run
         assert run.errors == []
