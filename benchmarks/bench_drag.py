@@ -40,8 +40,9 @@ def _quantiles(times: list[float]) -> tuple[float, float]:
             1000 * ordered[min(len(ordered) - 1, round(0.95 * (len(ordered) - 1)))])
 
 
-def _kiwi(system: LinearSystem, values: list[Fraction]) -> tuple[Any, list[Any]]:
-    """A kiwisolver solver holding every row as a required constraint, at ``values``."""
+def _kiwi(system: LinearSystem) -> tuple[Any, list[Any]]:
+    """A kiwisolver solver holding every row as a required constraint (no stays on the
+    other variables, as the issue measured it)."""
     solver = kiwisolver.Solver()
     xs = [kiwisolver.Variable(name) for name in system.variables]
     for row in system.rows:
@@ -56,16 +57,13 @@ def _kiwi(system: LinearSystem, values: list[Fraction]) -> tuple[Any, list[Any]]
             solver.addConstraint(expr >= float(row.lo))
         if row.hi is not None:
             solver.addConstraint(expr <= float(row.hi))
-    for x, value in zip(xs, values, strict=True):  # start at the animation (weak stays)
-        solver.addConstraint((x == float(value)) | "weak")
     solver.updateVariables()
     return solver, xs
 
 
 def _kiwi_steps(session: Session, plan: Plan) -> list[float]:
     system = session.model.system
-    values = [x for c in session.model.control_points for x in (c.t, c.v)]
-    solver, xs = _kiwi(system, values)
+    solver, xs = _kiwi(system)
     index = system.index
     times = []
     for cp, t, v in plan:
