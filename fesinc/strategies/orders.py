@@ -98,9 +98,9 @@ def order_keys(model: Model, spec: str | tuple[str, ...]) -> list[tuple[Any, ...
     Parameters
     ----------
     model
-        The model whose variables are ordered.
+        The model (the keys are its own: derived once, then cached with it).
     spec
-        An order name, names joined by ``+``, or a tuple of variable names.
+        The order, as :func:`variable_order` takes it.
 
     Returns
     -------
@@ -110,7 +110,7 @@ def order_keys(model: Model, spec: str | tuple[str, ...]) -> list[tuple[Any, ...
     Raises
     ------
     ModelError
-        An unknown order name.
+        When ``spec`` names no registered order.
     """
     def build() -> list[tuple[Any, ...]]:
         key = _key_function(model, spec)
