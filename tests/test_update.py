@@ -13,6 +13,7 @@ import random
 from dataclasses import replace
 from fractions import Fraction
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -90,7 +91,10 @@ def test_carried_domains_equal_fresh_ones(seed: int, size: int) -> None:
     for k in range(5):
         edited = _edit(model, rng, k)
         system = recompile(edited, model)
-        assert system == compile_model(edited)  # edited in place, as if compiled afresh
+        afresh = compile_model(edited)
+        assert system == afresh  # edited in place, as if compiled afresh
+        for part in ("indptr", "indices", "data", "lo", "hi"):  # and its lowering gathered
+            assert np.array_equal(getattr(system.csr, part), getattr(afresh.csr, part))
         edit = edit_between(model.system, system)
         assert edit is not None
         fresh = lp.domains(system, certify=True)  # type: ignore[call-arg]
