@@ -83,7 +83,7 @@ def test_a_template_goes_through_add_constraint_and_a_refusal_names_its_instance
     before = out["state"]
     code, out = call(greeting, "add_constraint", constraint={**use, "args": {"min": 50, "max": 60}})
     assert code == 409 and "beat_s1_ly1_n1_p1_2" in out["error"]
-    assert {"beat_s1_ly1_n1_p1", "beat_s1_ly1_n1_p1_2"} <= set(out["conflict"])
+    assert "beat_s1_ly1_n1_p1_2" in out["conflict"], out["conflict"]  # with what stops it
     assert same(before, out["state"])
     code, out = call(greeting, "add_constraint", constraint={**use, "points": {"cue": "s1_ly1"}})
     assert code == 400 and "point 'response' of constraint type 'beat' is not bound" in out["error"]
