@@ -1,14 +1,17 @@
 """A stateful test of the editing session (issue 12): random edit sequences on small scenes.
 
 A hypothesis ``RuleBasedStateMachine`` drives a :class:`~fesinc.session.Session` on
-generated scenes (30-80 CPs) and on the example models with the editor's operations:
+generated scenes and long chained takes (30-80 CPs) and on the example models with the
+editor's operations:
 move (targets inside and outside the domain), add a constraint (every type, intervals
 around the animation's values, arbitrary ones, or outside a domain: refused for sure),
 remove, modify, freeze and unfreeze (a CP or one coordinate), insert a library block,
-undo and redo. After every step:
+undo and redo. After every step (the first two checks once per new pair of model and
+domains: a refusal, a move or an undo that gives back a checked pair is not recomputed):
 
 - the session's domains equal its backend's domains computed from scratch on the
-  session's model, bound for bound as Fractions, over every variable (and at the end
+  session's model (certified when the session's are), bound for bound as Fractions,
+  over every variable (and at the end
   of each sequence they lie within the backend's stated tolerance of the ``exact``
   backend's, the oracle);
 - every certificate the session's domains carry verifies
@@ -39,7 +42,7 @@ from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, pr
 
 import fesinc
 from fesinc.api import refute
-from fesinc.backends.base import Domains, Status
+from fesinc.backends.base import CertifyingBackend, Domains, Status
 from fesinc.blocks import library
 from fesinc.certificates import certificates_json
 from fesinc.checker import verify_certificates
@@ -50,7 +53,7 @@ from fesinc.model.interval import Interval
 from fesinc.model.linear import evaluate
 from fesinc.model.numbers import fraction_text
 from fesinc.session import Session
-from fesinc.testing.scenes import generate_scene
+from fesinc.testing.scenes import generate_chain_scene, generate_scene
 from fesinc.testing.strategies_hypothesis import _constraint
 from tests.conftest import EXAMPLES
 
@@ -103,16 +106,21 @@ class SessionMachine(RuleBasedStateMachine):
         self.ahead: list[tuple[str, ...]] = []  # the states redo must give back, last first
         self.certified = False
         self.counter = 0
+        self.checked: dict[tuple[int, str], fesinc.Model] = {}
 
     # --- setting up ---------------------------------------------------------------------------
 
     @initialize(scene=st.one_of(
-        st.tuples(st.just("generated"), st.integers(30, 80), st.integers(0, 2**16)),
+        st.tuples(st.sampled_from(("generated", "chain")), st.integers(30, 80),
+                  st.integers(0, 2**16)),
         st.tuples(st.just("example"), st.sampled_from(EXAMPLE_FILES), st.just(0))))
     def open_scene(self, scene: tuple[str, Any, int]) -> None:
         kind, what, seed = scene
-        model = generate_scene(what, seed=seed) if kind == "generated" \
-            else fesinc.load(EXAMPLES / what)
+        if kind == "example":
+            model = fesinc.load(EXAMPLES / what)
+        else:
+            make = generate_scene if kind == "generated" else generate_chain_scene
+            model = make(what, seed=seed)
         self.s = Session(model, BACKEND)
         self.certified = self.s.domains.certificates is not None or (
             REQUIRE_CERTIFICATES and self.s.backend.capabilities.certifies)
@@ -328,19 +336,33 @@ class SessionMachine(RuleBasedStateMachine):
     # --- after every step -----------------------------------------------------------------
 
     @invariant()
-    def domains_are_from_scratch(self) -> None:
+    def domains_are_from_scratch_and_certified(self) -> None:
+        """The domains equal the backend's from scratch and their certificates verify;
+        a (model, domains) pair checked before (an undone state, a refusal, a move) is
+        not checked again — the serialised domains say whether anything changed."""
         if self.s is None:
             return
         s = self.s
-        system = s.model.system
-        d = s.domains
+        model, d = s.model, s.domains
+        system = model.system
+        seen = (id(model), domains_text(d, system))
+        if seen in self.checked:
+            return
         assert d.status is Status.FEASIBLE
         assert set(d.bounds) == set(system.variables)
-        fresh = s.backend.domains(system)
+        backend = s.backend
+        if d.certificates is not None:  # certified ends are proven exact: compare with those
+            assert isinstance(backend, CertifyingBackend) and backend.capabilities.certifies
+            verify_certificates(system, d.certificates, d.bounds)
+            fresh = backend.domains(system, certify=True)
+        else:
+            assert not self.certified, "the session's domains lost their certificates"
+            fresh = backend.domains(system)
         assert fresh.status is Status.FEASIBLE and fresh.kind == d.kind
         for name in system.variables:  # exact equality of Fractions, every variable
             assert d.bounds[name] == fresh.bounds[name], (name, d.bounds[name],
                                                           fresh.bounds[name])
+        self.checked[seen] = model  # keeps the model alive: its id stays its own
 
     def teardown(self) -> None:
         """The last state's domains lie within the backend's tolerance of the ``exact``
@@ -358,17 +380,6 @@ class SessionMachine(RuleBasedStateMachine):
                                                               oracle.bounds[name])
 
     @invariant()
-    def certificates_verify(self) -> None:
-        if self.s is None:
-            return
-        d = self.s.domains
-        if d.certificates is None:
-            assert not self.certified, "the session's domains lost their certificates"
-            return
-        assert self.s.backend.capabilities.certifies
-        verify_certificates(self.s.model.system, d.certificates, d.bounds)
-
-    @invariant()
     def animation_satisfies_every_row(self) -> None:
         if self.s is None:
             return
@@ -377,8 +388,8 @@ class SessionMachine(RuleBasedStateMachine):
 
 
 # No explain phase: it re-runs a failing sequence dozens of times (a minute or more here).
-SESSION_SETTINGS = settings(max_examples=100 if THOROUGH else 20,
-                            stateful_step_count=40 if THOROUGH else 15, deadline=None,
+SESSION_SETTINGS = settings(max_examples=100 if THOROUGH else 10,
+                            stateful_step_count=40 if THOROUGH else 12, deadline=None,
                             phases=(Phase.explicit, Phase.reuse, Phase.generate, Phase.shrink))
 TestSession = SessionMachine.TestCase
 TestSession.settings = SESSION_SETTINGS
