@@ -44,6 +44,7 @@ from fesinc.errors import BackendFailedError
 from fesinc.model.linear import LinearSystem, Row, Source
 
 RADII: tuple[int | None, ...] = (1, 2, 4, 8, None)  # neighbourhood growth; None: the component
+OPEN_RADII: tuple[int | None, ...] = (1, 8, None)  # the same, for the ends certified again
 EXACT_REFUTATION = 400  # rows up to which a conflict's Farkas certificate is found exactly
 
 EndKey = tuple[int, int]  # (variable index, +1 upper / -1 lower)
@@ -407,7 +408,7 @@ class _Update:
         they are one system)."""
         done: dict[EndKey, Certificate | None] = {}
         values = base.full()
-        for radius in RADII:
+        for radius in OPEN_RADII:
             if not todo:
                 break
             self._round(todo, done, radius, base, values, proven)
