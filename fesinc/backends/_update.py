@@ -517,9 +517,16 @@ class _Update:
         if self.holds(quick):
             return quick
         inner = local(self.g, ball, fixed={b: values[self.names[b]] for b in self._border(ball)})
-        exact = exact_witness(inner.system, {}, x[np.searchsorted(cols, [self.index[n] for n in
-                                                                     inner.system.variables])],
-                              backend=self.backend)
+        try:
+            exact = exact_witness(inner.system, {}, x, backend=self.backend)
+        except BackendFailedError:  # the vertex does not snap: the rational simplex's point
+            from fesinc.backends.registry import get
+
+            res = get("exact").feasible(inner.system)
+            if res.witness is None:
+                raise BackendFailedError(f"{self.backend}: HiGHS solved a neighbourhood that "
+                                         "the exact simplex finds infeasible") from None
+            exact = {n: Fraction(v) for n, v in res.witness.items()}
         return _derived(w, values, exact)
 
     def _float_optimum(self, ball: set[int], push: Mapping[int, int],
