@@ -106,9 +106,11 @@ def derived(owner: object, kind: str, build: Callable[[], T]) -> T:
         return hit[1]  # type: ignore[no-any-return]
     value = build()
 
-    def forget(_ref: object, k: tuple[int, str] = key) -> None:
-        if _DERIVED.get(k, (None,))[0] is _ref:
-            _DERIVED.pop(k, None)
+    def forget(_ref: object, k: tuple[int, str] = key,
+               cache: dict[tuple[int, str], tuple[weakref.ref[Any], Any]] = _DERIVED) -> None:
+        # the cache is bound here: at interpreter exit the module's globals may be gone
+        if cache.get(k, (None,))[0] is _ref:
+            cache.pop(k, None)
 
     _DERIVED[key] = (weakref.ref(owner, forget), value)
     return value
