@@ -27,8 +27,7 @@ Every new or changed certificate is verified by the independent
 
 from __future__ import annotations
 
-import weakref
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, replace
 from fractions import Fraction
 
@@ -37,6 +36,7 @@ import numpy as np
 from fesinc.backends import _highs
 from fesinc.backends._certify import Certified, certify_domains
 from fesinc.backends._highs import Floats, Ints
+from fesinc.backends._lowering import derived
 from fesinc.backends.base import Domains, deletion_filter
 from fesinc.certificates import Certificate, ProofStep, Witness, merged
 from fesinc.checker import Checker
@@ -111,7 +111,7 @@ def _by_origin(system: LinearSystem, origins: set[str]) -> dict[str, list[Row]]:
 def _gather(ptr: Ints, data: Ints, keys: Ints) -> Ints:
     """The entries ``data[ptr[k]:ptr[k + 1]]`` of every key, each once (sorted)."""
     lengths = ptr[keys + 1] - ptr[keys]
-    starts = np.repeat(ptr[keys] - np.concatenate(([0], np.cumsum(lengths)[:-1])), lengths)
+    starts = np.repeat(ptr[keys] - (np.cumsum(lengths) - lengths), lengths)
     return np.unique(data[starts + np.arange(int(lengths.sum()))])
 
 
@@ -157,18 +157,9 @@ class Graph:
         return set(np.flatnonzero(inside).tolist()), True
 
 
-_GRAPHS: list[tuple[weakref.ref[LinearSystem], Graph]] = []
-
-
 def graph(system: LinearSystem) -> Graph:
-    """The constraint graph of ``system`` (the last few are kept, by identity)."""
-    for ref, g in _GRAPHS:
-        if ref() is system:
-            return g
-    g = Graph(system)
-    _GRAPHS[:] = [(r, h) for r, h in _GRAPHS[-3:] if r() is not None]
-    _GRAPHS.append((weakref.ref(system), g))
-    return g
+    """The constraint graph of ``system`` (built once per system)."""
+    return derived(system, "update-graph", lambda: Graph(system))
 
 
 # --- neighbourhood systems -----------------------------------------------------------------------
@@ -258,7 +249,7 @@ class _Update:
         self.opened = 0  # ends recomputed (the rest carried over)
         self._lifts: dict[int, tuple[Witness, Witness]] = {}  # local witness id -> lifted
         self._start = 0  # the index in RADII where repairs start
-        self._low: tuple[_highs.Lowered, Ints, Ints] | None = None
+        self._low: tuple[_highs.Lowered, Ints] | None = None
 
     # --- which ends still hold ---------------------------------------------------------------
 
@@ -266,14 +257,16 @@ class _Update:
         removed = self.edit.removed
         return not removed or all(st.row.origin not in removed for st in cert.proof)
 
-    def proven(self) -> dict[EndKey, Certificate]:
-        """Every old end whose proof is still valid (a bound, if no longer the end)."""
-        out: dict[EndKey, Certificate] = {}
+    def old_ends(self) -> Iterator[tuple[EndKey, Certificate]]:
+        """Every finite old end and its certificate."""
         for name, pair in self.certs.items():
             for s, cert in ((-1, pair[0]), (1, pair[1])):
-                if cert is not None and self.proof_holds(cert):
-                    out[(self.index[name], s)] = cert
-        return out
+                if cert is not None:
+                    yield (self.index[name], s), cert
+
+    def proven(self) -> dict[EndKey, Certificate]:
+        """Every old end whose proof is still valid (a bound, if no longer the end)."""
+        return {key: cert for key, cert in self.old_ends() if self.proof_holds(cert)}
 
     def holds(self, w: Witness) -> bool:
         """Is ``w`` a solution of the new system (by the checker)?"""
@@ -286,7 +279,7 @@ class _Update:
         still is one, else the first repaired around the rows it breaks;
         :class:`Refused` when the neighbourhoods show there is none."""
         first = None
-        for w in self._distinct():
+        for w, _ in self._distinct().values():
             if self.holds(w):
                 return w
             first = first or w
@@ -296,18 +289,13 @@ class _Update:
         assert repaired is not None  # with ``proven``, _repair refuses or finds a point
         return repaired
 
-    def _distinct(self) -> list[Witness]:
-        """The old certificates' witnesses, each once, in the certificates' order."""
-        out: dict[int, Witness] = {}
-        for pair in self.certs.values():
-            for cert in pair:
-                if cert is not None:
-                    out.setdefault(id(cert.witness), cert.witness)
-        return list(out.values())
-
-    def _breaks(self, row: Row, values: Mapping[str, Fraction]) -> bool:
-        return bool(row.violation(sum((c * values[self.names[i]] for i, c in row.terms),
-                                      Fraction(0))))
+    def _distinct(self) -> dict[int, tuple[Witness, list[EndKey]]]:
+        """The old certificates' witnesses, each once in the certificates' order, with the
+        ends each attains."""
+        out: dict[int, tuple[Witness, list[EndKey]]] = {}
+        for key, cert in self.old_ends():
+            out.setdefault(id(cert.witness), (cert.witness, []))[1].append(key)
+        return out
 
     def _repair(self, w: Witness, keep: Mapping[int, int],
                 proven: Mapping[EndKey, Certificate] | None) -> Witness | None:
@@ -318,7 +306,8 @@ class _Update:
         relaxation or component raises :class:`Refused` instead. The search starts at
         the radius the last repair needed (one edit's repairs need alike)."""
         values = w.full()
-        seeds = {i for row in self.edit.added if self._breaks(row, values) for i, _ in row.terms}
+        broken = np.array(sorted(self.checker.violations(w)), dtype=np.int64)
+        seeds = self.g.vars_of(broken).tolist()
         for at in range(self._start, len(RADII)):
             ball, whole = self.g.hood(seeds, RADII[at])
             found = self._solution(ball, keep, w, values)
@@ -381,14 +370,8 @@ class _Update:
         variables whose ends it no longer attains): kept when it still is one, else
         repaired around the added rows it breaks, keeping as many of its ends as one LP
         does (a witness derived from it: only the changed values are new)."""
-        ends: dict[int, tuple[Witness, list[EndKey]]] = {}
-        for name, pair in self.certs.items():
-            for s, cert in ((-1, pair[0]), (1, pair[1])):
-                if cert is not None:
-                    entry = ends.setdefault(id(cert.witness), (cert.witness, []))
-                    entry[1].append((self.index[name], s))
         out: dict[int, tuple[Witness, set[int]]] = {}
-        for key, (w, keys) in ends.items():
+        for key, (w, keys) in self._distinct().items():
             if self.holds(w):
                 out[key] = (w, set())
                 continue
@@ -534,10 +517,10 @@ class _Update:
         """The float optimum of the rows around ``ball`` with the border held (columns
         and the point, sorted by variable), cut straight from the system's float
         lowering; None when HiGHS finds no solution."""
-        low, var_rows, var_ptr = self._lowered()
+        low, lowered_row = self._lowered()
         inside = np.array(sorted(ball), dtype=np.int64)
-        parts = [var_rows[var_ptr[i]:var_ptr[i + 1]] for i in inside.tolist()]
-        rows = np.unique(np.concatenate(parts)) if parts else np.zeros(0, dtype=np.int64)
+        rows = lowered_row[self.g.rows_of(inside.tolist())]
+        rows = rows[rows >= 0]  # the rows of two or more terms (the others: column bounds)
         ptr, idx, data = _highs.take_rows(low.indptr, low.indices, low.data, rows)
         cols = np.union1d(idx, inside)
         lo, hi = low.col_lo[cols].copy(), low.col_hi[cols].copy()
@@ -557,14 +540,14 @@ class _Update:
             return None
         return cols, _highs.values(h)
 
-    def _lowered(self) -> tuple[_highs.Lowered, Ints, Ints]:
-        """The new system in floats (built once per update) and its rows per variable."""
+    def _lowered(self) -> tuple[_highs.Lowered, Ints]:
+        """The new system in floats (built once per update), and each system row's row in
+        it (-1: a one-term row, read as column bounds)."""
         if self._low is None:
             low = _highs.lower(self.new, {})
-            rid = _highs.row_ids(low.indptr)
-            order = np.argsort(low.indices, kind="stable")
-            ptr = np.searchsorted(low.indices[order], np.arange(len(self.names) + 1))
-            self._low = (low, rid[order], ptr)
+            at = np.full(len(self.new.rows), -1, dtype=np.int64)
+            at[low.rows] = np.arange(len(low.rows))
+            self._low = (low, at)
         return self._low
 
     # --- the whole ---------------------------------------------------------------------------
@@ -587,7 +570,7 @@ class _Update:
                         todo.add((j, s))
                     continue
                 w, lost = kept[id(cert.witness)]
-                if j in lost or not self.proof_holds(cert):
+                if j in lost or (j, s) not in proven:
                     todo.add((j, s))
                     continue
                 if w is not cert.witness:
