@@ -58,7 +58,7 @@ from fesinc.model.animation import (
     recompile,
 )
 from fesinc.model.constraints import Constraint, split_freeze
-from fesinc.model.linear import LinearSystem, Row, Source
+from fesinc.model.linear import LinearSystem, Row, Source, evaluate
 from fesinc.model.numbers import NumberLike, fraction_text, to_fraction
 from fesinc.model.requirements import Requirement
 from fesinc.strategies import get_order, get_value, resolve
@@ -317,9 +317,8 @@ class Session:
             old, new = before.model.assignment(), model.assignment()
             names = model.system.variables
             moved = {name for name, x in new.items() if old[name] != x}
-            broken = [row for row in edit.added
-                      if row.violation(sum((c * new[names[i]] for i, c in row.terms),
-                                           Fraction(0)))]
+            bad = {v.origin for v in evaluate(LinearSystem(names, edit.added), new)}
+            broken = [row for row in edit.added if row.origin in bad]
             if not moved and not broken and get_value(model.strategy.value).keeps_previous:
                 # nothing is broken and the choice keeps what is feasible: the engine
                 # would keep every value (its shortcut), so it is not asked
