@@ -25,7 +25,7 @@ from typing import Any
 
 from fesinc.certificates import Certificate, Certificates, ProofStep, Refutation, Witness
 from fesinc.errors import FesincError
-from fesinc.model.linear import LinearSystem, Row
+from fesinc.model.linear import LinearSystem, Row, carried_entries
 
 __all__ = ["CertificateError", "Checker", "ExactRows", "verify_certificates"]
 
@@ -100,10 +100,7 @@ class ExactRows:
         self.hi = np.full(len(rows), zero, dtype=object)
         self.lo[kept], self.hi[kept] = previous.lo[old[kept]], previous.hi[old[kept]]
         self.coef = np.full(int(self.indptr[-1]), zero, dtype=object)
-        lengths = np.diff(self.indptr)
-        src = np.repeat(np.where(kept, previous.indptr[np.maximum(old, 0)], 0) - self.indptr[:-1],
-                        lengths) + np.arange(int(self.indptr[-1]))
-        mask = np.repeat(kept, lengths)
+        mask, src = carried_entries(old, self.indptr, previous.indptr)
         self.coef[mask] = previous.coef[src[mask]]
         for k in np.flatnonzero(~kept).tolist():
             r = rows[k]

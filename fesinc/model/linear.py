@@ -234,6 +234,34 @@ class LinearSystem:
         return CSR(indptr, indices, data, lo, hi)
 
 
+def carried_entries(src: npt.NDArray[np.int64], indptr: npt.NDArray[np.int64],
+                    old_indptr: npt.NDArray[np.int64],
+                    ) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.int64]]:
+    """Where each stored entry of a CSR matrix comes from in a previous one: for rows with
+    ``src[k] >= 0`` (the row they were), ``mask`` marks their entries and ``pos[mask]``
+    are the entries' positions in the old matrix (``indptr`` / ``old_indptr``).
+
+    Parameters
+    ----------
+    src
+        Each row's row in the old matrix, or -1 for a new row.
+    indptr, old_indptr
+        The row pointers of the new and the old matrix.
+
+    Returns
+    -------
+    tuple
+        ``(mask, pos)``, both one per stored entry of the new matrix.
+    """
+    import numpy as np
+
+    lengths = np.diff(indptr)
+    kept = src >= 0
+    pos = np.repeat(np.where(kept, old_indptr[np.maximum(src, 0)], 0) - indptr[:-1], lengths) \
+        + np.arange(int(indptr[-1]))
+    return np.repeat(kept, lengths), pos
+
+
 def _carried_csr(system: LinearSystem, previous: LinearSystem, old: CSR) -> CSR:
     """:attr:`LinearSystem.csr` of ``system`` gathered from ``old`` (``previous``'s) for the
     rows both share by identity; the rest converted."""
@@ -247,9 +275,7 @@ def _carried_csr(system: LinearSystem, previous: LinearSystem, old: CSR) -> CSR:
     np.cumsum(lengths, out=indptr[1:])
     kept = src >= 0
     total = int(indptr[-1])
-    pos = np.repeat(np.where(kept, old.indptr[np.maximum(src, 0)], 0) - indptr[:-1], lengths) \
-        + np.arange(total)
-    mask = np.repeat(kept, lengths)
+    mask, pos = carried_entries(src, indptr, old.indptr)
     indices = np.zeros(total, dtype=np.int64)
     data = np.zeros(total, dtype=np.float64)
     indices[mask], data[mask] = old.indices[pos[mask]], old.data[pos[mask]]
