@@ -44,6 +44,10 @@ class Running:
     def __init__(self, browser: Any, path: Path, *, width: int = 1500, height: int = 900) -> None:
         self.path = path
         self.server = LocalServer(Editor.open(path)).start()
+        self.attach(browser, width, height)
+
+    def attach(self, browser: Any, width: int, height: int) -> None:
+        """Open a page of that size on the server, page errors collected."""
         # bypass_csp: Playwright's wait_for_function evaluates strings, which the page's
         # Content-Security-Policy (rightly) forbids
         self.context = browser.new_context(viewport={"width": width, "height": height},

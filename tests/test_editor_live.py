@@ -43,12 +43,7 @@ class Served(Running):
         assert url.startswith("http://127.0.0.1:"), url
         self.path = path
         self.server = SimpleNamespace(url=url)  # type: ignore[assignment]
-        self.context = browser.new_context(viewport={"width": width, "height": height},
-                                           bypass_csp=True)
-        self.page = self.context.new_page()
-        self.errors: list[str] = []
-        self.page.on("pageerror", lambda e: self.errors.append(str(e)))
-        self.open()
+        self.attach(browser, width, height)
 
     def close(self) -> None:
         self.context.close()
