@@ -5,9 +5,11 @@ from __future__ import annotations
 from fractions import Fraction as F
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from fesinc.io import loads
-from fesinc.model import Model, Row, Shape, Source, compile_model
+from fesinc.model import LinearSystem, Model, Row, Shape, Source, compile_model
 
 BASE = """{
   "fesinc": 1, "duration": 10, "fps": 25, "min_gap": 0.04,
@@ -145,3 +147,28 @@ def test_csr_lowering_matches_rows() -> None:
         assert list(csr.data[lo:hi]) == [float(c) for _, c in row.terms]
         assert csr.lo[k] == (float("-inf") if row.lo is None else float(row.lo))
         assert csr.hi[k] == (float("inf") if row.hi is None else float(row.hi))
+
+
+_coefficients = st.fractions(max_denominator=10**20).filter(lambda c: c != 0) | st.sampled_from(
+    [F(1), F(-1), F(2**60 + 1, 3), F(-(2**53) - 1, 2**54 + 1), F(1, 10**30)])
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.lists(_coefficients, min_size=1, max_size=3),
+                          st.none() | _coefficients, st.none() | _coefficients),
+                min_size=1, max_size=12))
+def test_csr_floats_and_shapes_are_those_of_each_coefficient(
+        rows: list[tuple[list[F], F | None, F | None]]) -> None:
+    """The float lowering rounds every coefficient and end as ``float(Fraction)`` does
+    (large numerators and denominators included), and each row's shape is read from its
+    coefficients exactly (a difference row's two coefficients are exact negatives)."""
+    system = LinearSystem(("x", "y", "z"), tuple(
+        Row(tuple(enumerate(cs)), lo, hi, f"r{k}") for k, (cs, lo, hi) in enumerate(rows)))
+    csr = system.csr
+    assert csr.data.tolist() == [float(c) for cs, _, _ in rows for c in cs]
+    assert csr.lo.tolist() == [float("-inf") if lo is None else float(lo) for _, lo, _ in rows]
+    assert csr.hi.tolist() == [float("inf") if hi is None else float(hi) for _, _, hi in rows]
+    for row, (cs, _, _) in zip(system.rows, rows, strict=True):
+        difference = len(cs) == 2 and cs[0] == -cs[1]
+        assert row.shape == (Shape.BOUND if len(cs) == 1 else
+                             Shape.DIFFERENCE if difference else Shape.LINEAR)

@@ -331,65 +331,65 @@ class _Model:
         Only the rows whose columns all lie in the neighbourhood are kept, and the
         other columns stay within their outer bounds: a relaxation, so each result
         is a valid bound. All neighbourhoods are copies in one block-diagonal LP
-        (the objective is separable), solved in one run.
+        (the objective is separable), solved in one run. The copies are built for all
+        seeds at once as ``(seed, column)`` and ``(seed, row)`` pairs, sorted, so each
+        copy lists its columns and rows in increasing order.
         """
-        n = len(self.olo)
+        n, nrow, k = len(self.olo), len(self.rlo), len(seeds)
         order = np.argsort(self.idx, kind="stable")
         vstart = np.searchsorted(self.idx[order], np.arange(n + 1))
         rows_of = self.rid[order]
-        inside = np.zeros(n, dtype=bool)
-        parts_ptr: list[Ints] = []
-        parts_idx: list[Ints] = []
-        parts_val: list[Floats] = []
-        parts_rlo: list[Floats] = []
-        parts_rhi: list[Floats] = []
-        parts_cols: list[Ints] = []
-        seed_at: list[int] = []
-        offset = 0
-        nnz = 0
-
-        def touching(hood: Ints) -> Ints:  # the rows with a column in ``hood``
-            return np.unique(np.concatenate([rows_of[vstart[v]:vstart[v + 1]]
-                                             for v in hood.tolist()]))
-
-        for seed in seeds.tolist():
-            hood = np.array([seed], dtype=np.int64)
-            for _ in range(hops):
-                rows = touching(hood)
-                if len(rows) == 0:
-                    break
-                ip, ix, _ = _highs.take_rows(self.ptr, self.idx, self.coef, rows)
-                hood = np.union1d(hood, ix)
-            inside[hood] = True
-            rows = touching(hood)
-            ip, ix, d = _highs.take_rows(self.ptr, self.idx, self.coef, rows)
-            full = np.minimum.reduceat(inside[ix], ip[:-1]) if len(rows) else np.zeros(0, bool)
-            keep = rows[full.astype(bool)]
-            ip, ix, d = _highs.take_rows(self.ptr, self.idx, self.coef, keep)
-            local = np.searchsorted(hood, ix) + offset
-            parts_ptr.append(ip[1:] + nnz)
-            parts_idx.append(local)
-            parts_val.append(d)
-            parts_rlo.append(self.rlo[keep])
-            parts_rhi.append(self.rhi[keep])
-            parts_cols.append(hood)
-            seed_at.append(offset + int(np.searchsorted(hood, seed)))
-            inside[hood] = False
-            offset += len(hood)
-            nnz += len(ix)
-        cols = np.concatenate(parts_cols)
-        ptr = np.concatenate([np.zeros(1, dtype=np.int64), *parts_ptr])
-        cost = np.zeros(len(cols))
-        at = np.array(seed_at, dtype=np.int64)
-        cost[at] = sign
+        owner, col = np.arange(k, dtype=np.int64), seeds.astype(np.int64)
+        for _ in range(hops):  # the neighbourhood grows by the columns of its rows
+            ro, rows, _ = _expand(owner, col, vstart, rows_of, nrow)
+            co, cols, _ = _expand(ro, rows, self.ptr, self.idx, n)
+            owner, col = _unique_pairs(np.concatenate([owner, co]),
+                                       np.concatenate([col, cols]), n)
+        hood = owner * n + col  # sorted: the copies' columns, copy by copy
+        ro, rows, _ = _expand(owner, col, vstart, rows_of, nrow)  # rows touching a hood
+        eo, ecol, pos = _expand(ro, rows, self.ptr, self.idx, n, unique=False)
+        at = np.minimum(np.searchsorted(hood, eo * n + ecol), len(hood) - 1)
+        inside = hood[at] == eo * n + ecol
+        lengths = self.ptr[rows + 1] - self.ptr[rows]
+        starts = np.zeros(len(rows), dtype=np.int64)
+        np.cumsum(lengths[:-1], out=starts[1:])
+        whole = np.minimum.reduceat(inside, starts) if len(rows) else np.zeros(0, dtype=bool)
+        entries = np.repeat(whole, lengths)
+        ptr = np.zeros(int(whole.sum()) + 1, dtype=np.int64)
+        np.cumsum(lengths[whole], out=ptr[1:])
+        cost = np.zeros(len(col))
+        seed_at = np.searchsorted(hood, np.arange(k, dtype=np.int64) * n + seeds)
+        cost[seed_at] = sign
         h = _highs.new_highs()
-        _highs.pass_model(h, self.olo[cols], self.ohi[cols], ptr, np.concatenate(parts_idx),
-                          np.concatenate(parts_val), np.concatenate(parts_rlo),
-                          np.concatenate(parts_rhi), cost)
+        _highs.pass_model(h, self.olo[col], self.ohi[col], ptr, at[entries],
+                          self.coef[pos[entries]], self.rlo[rows[whole]],
+                          self.rhi[rows[whole]], cost)
         if _highs.run(h) != "optimal":  # never weaker than "no information"
-            return np.full(len(seeds), -sign * INF)
-        out: Floats = _highs.values(h)[at]
+            return np.full(k, -sign * INF)
+        out: Floats = _highs.values(h)[seed_at]
         return out
+
+
+def _expand(owner: Ints, item: Ints, start: Ints, values: Ints, width: int, *,
+            unique: bool = True) -> tuple[Ints, Ints, Ints]:
+    """The pairs ``(owner, v)`` for every ``v`` in the CSR row ``item`` of ``start`` /
+    ``values``, with their positions in ``values``; sorted and deduplicated (``v`` below
+    ``width``) unless ``unique`` is false."""
+    lengths = start[item + 1] - start[item]
+    offsets = np.zeros(len(item), dtype=np.int64)
+    np.cumsum(lengths[:-1], out=offsets[1:])
+    pos = np.repeat(start[item] - offsets, lengths) + np.arange(int(lengths.sum()),
+                                                                 dtype=np.int64)
+    pairs = np.repeat(owner, lengths), values[pos]
+    if not unique:
+        return pairs[0], pairs[1], pos
+    return (*_unique_pairs(*pairs, width), pos)
+
+
+def _unique_pairs(owner: Ints, item: Ints, width: int) -> tuple[Ints, Ints]:
+    """The distinct pairs, sorted by owner then item (``item < width``)."""
+    key = np.unique(owner * width + item)
+    return key // width, key % width
 
 
 def _solve_blocks(model: _Model, cols: Ints, comp: Ints, lo_res: Floats, hi_res: Floats,

@@ -55,8 +55,10 @@ class Row:
         """``BOUND`` (one variable), ``DIFFERENCE`` (``c*x - c*y``) or ``LINEAR``."""
         if len(self.terms) == 1:
             return Shape.BOUND
-        if len(self.terms) == 2 and self.terms[0][1] == -self.terms[1][1]:
-            return Shape.DIFFERENCE
+        if len(self.terms) == 2:
+            a, b = self.terms[0][1], self.terms[1][1]  # a == -b, without making -b
+            if a.numerator == -b.numerator and a.denominator == b.denominator:
+                return Shape.DIFFERENCE
         return Shape.LINEAR
 
     def value(self, x: Mapping[int, Fraction] | list[Fraction]) -> Fraction:
