@@ -11,7 +11,7 @@ system knows any solver.
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from fractions import Fraction
 from functools import cached_property
@@ -49,17 +49,12 @@ class Row:
     origin: str
     source: Source = Source.CONSTRAINT
     kind: str = ""  # the constraint type that produced it ("speed", "relative_value", ...)
+    #: ``BOUND`` (one variable), ``DIFFERENCE`` (``c*x - c*y``) or ``LINEAR``: read once,
+    #: when the row is made (every edit asks each row of the system for it).
+    shape: Shape = field(init=False, compare=False, repr=False)
 
-    @property
-    def shape(self) -> Shape:
-        """``BOUND`` (one variable), ``DIFFERENCE`` (``c*x - c*y``) or ``LINEAR``."""
-        if len(self.terms) == 1:
-            return Shape.BOUND
-        if len(self.terms) == 2:
-            a, b = self.terms[0][1], self.terms[1][1]  # a == -b, without making -b
-            if a.numerator == -b.numerator and a.denominator == b.denominator:
-                return Shape.DIFFERENCE
-        return Shape.LINEAR
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "shape", _shape_of(self.terms))
 
     def value(self, x: Mapping[int, Fraction] | list[Fraction]) -> Fraction:
         """The row's sum ``sum(c * x[i])`` at the values ``x``, indexed by variable number."""
@@ -72,6 +67,16 @@ class Row:
         if self.hi is not None and value > self.hi:
             return value - self.hi
         return Fraction(0)
+
+
+def _shape_of(terms: tuple[tuple[int, Fraction], ...]) -> Shape:
+    if len(terms) == 1:
+        return Shape.BOUND
+    if len(terms) == 2:
+        a, b = terms[0][1], terms[1][1]  # a == -b, without making -b
+        if a.numerator == -b.numerator and a.denominator == b.denominator:
+            return Shape.DIFFERENCE
+    return Shape.LINEAR
 
 
 @dataclass(frozen=True, slots=True)
