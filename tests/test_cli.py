@@ -816,11 +816,9 @@ def test_help_shows_no_metavar_for_flags() -> None:
 
     root = get_command(app)
     for name in [None, *root.commands]:  # type: ignore[attr-defined]
-        argv = [sys.executable, "-c", "from fesinc.cli import main; main()",
-                *([name] if name else []), "--help"]
-        out = subprocess.run(argv, capture_output=True, text=True, check=False,
-                             env={**os.environ, "COLUMNS": "120"})
-        assert out.returncode == 0, out.stderr
+        out = runner.invoke(app, [*([name] if name else []), "--help"],
+                            env={"COLUMNS": "120"})
+        assert out.exit_code == 0, out.output
         assert "--help" in out.stdout
         assert "<bool>" not in out.stdout, (name, out.stdout)
 
