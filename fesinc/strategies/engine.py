@@ -24,6 +24,12 @@ their values. What it does to stay fast is invisible in the result:
   propagation, cheap; any superset serves); the backend itself is never asked about
   an infeasible system on this path (explaining infeasibility is what costs).
 
+* **local simplex** — a drag (targets, ``closest``, a backend whose domains are exact,
+  the previous animation a solution) asks no backend at all: each question is answered
+  in rationals by :class:`~fesinc.strategies._tableau.LocalSimplex`, a simplex over the
+  rows around the variables asked about, grown only where an optimum's proof leans on a
+  variable still free.
+
 A backend with *outer* domains cannot prove anything attainable: the engine
 chooses on its (local) outer bounds and checks the choice with a witness; with no
 witness to fall back on it may dead-end, which raises
@@ -51,8 +57,10 @@ from fesinc.errors import BackendFailedError, DeadEndError, InconsistentError
 from fesinc.model.animation import Model, Strategy
 from fesinc.model.linear import LinearSystem, Row, Source, evaluate
 from fesinc.model.numbers import fraction_text, simplest_between
+from fesinc.strategies._tableau import LocalSimplex
 from fesinc.strategies.orders import carry_order, order_keys
 from fesinc.strategies.registry import ValueChoice, get_order, get_value
+from fesinc.strategies.values import clamp
 
 Bounds = tuple[Fraction, Fraction]
 RADII: tuple[int | None, ...] = (1, 2, 4, 8, 16, None)  # neighbourhood growth; None: all
@@ -728,7 +736,10 @@ class _Walk:
                 raise InconsistentError(f"the fixed and frozen values break {row.origin}",
                                         conflict=[row.origin, *pinned])
         keeps = self.choice.keeps_previous
-        if self.targets or not (keeps and not p.violated):
+        if keeps and not p.violated and self.targets and \
+                self.backend.capabilities.kind_for(p.system) is DomainKind.EXACT:
+            self._walk_tableau()
+        elif self.targets or not (keeps and not p.violated):
             self.witnesses.current = self.witnesses.initial()
             if self.witnesses.current is None and self.witnesses.exact_kind:
                 self._no_witness()
@@ -813,6 +824,41 @@ class _Walk:
             p.upto = key
             self.assign(i, self.pick(i, rng, self.choice, prev[i]))
         self.heap = None
+
+    def _walk_tableau(self) -> None:
+        """The ``closest`` walk from a solution (the previous animation) on an exact local
+        simplex: each target, then each variable where the simplex's solution differs
+        from the previous animation, in order, at the point of its domain (under the ones
+        placed and passed) nearest to its wanted value; the rest keep theirs."""
+        p = self.placement
+        graph, prev = p.graph, p.previous
+        tab = LocalSimplex(p.system, graph.var_rows, graph.row_vars, (graph.lo, graph.hi),
+                           p.tentative, p.free)
+        exact = self.oracle.exact  # the given domains: exact for the first target only
+        for i, x in self.targets.items():
+            if exact:
+                x = clamp(x, *self.oracle.bounds[i])
+                exact = False
+            p.place(i, tab.closest(i, x))
+            tab.hold(i)
+        p.keys = keys = order_keys(self.model, self.strategy.order)
+        loose = {g for g in tab.ball if p.free(g)}
+        heap = [(keys[g], g) for g in loose if tab.moved(g)]
+        heapq.heapify(heap)
+        while heap:
+            key, i = heapq.heappop(heap)
+            if not p.free(i) or not tab.moved(i):
+                continue
+            p.upto = key
+            for g in [g for g in loose if not p.free(g)]:  # passed at their previous values
+                tab.hold(g)
+                loose.discard(g)
+            p.place(i, tab.closest(i, prev[i]))
+            tab.hold(i)
+            loose = {g for g in tab.ball if p.free(g)}
+            for g in loose:
+                if tab.moved(g):
+                    heapq.heappush(heap, (keys[g], g))
 
     def _witness_moved(self, where: Iterable[int]) -> None:
         """``W`` changed at ``where``: the walk visits the free ones that now differ."""

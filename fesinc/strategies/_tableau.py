@@ -1,0 +1,302 @@
+"""An exact simplex over the part of a system a drag moves, grown where a proof needs it.
+
+The engine's ``closest`` walk asks, variable by variable, for the point of a conditional
+domain nearest to a value. :class:`LocalSimplex` answers that in rationals on a tableau
+holding only the rows around the variables asked about (the *ball*); every other
+variable in those rows (the *border*) is held at its value in a known solution ``W``.
+An optimum over the tableau is attained by the whole system (``W`` outside the ball
+solves every other row). It is the true end when its proof — the bounds the objective
+row rests on — uses no border value of a variable that is still free; otherwise those
+variables join the ball (with their rows) and the optimisation goes on from where it
+stopped. No float solver is called, so no fixed cost is paid per question, and the
+tableau stays warm from one question to the next.
+
+The arithmetic is flint's ``fmpq`` (python-flint, a core dependency: several times
+faster than ``Fraction``); values cross the boundary as ``Fraction``. The pivoting rule
+is Bland's (the smallest index enters and leaves), so it terminates on degenerate steps.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from fractions import Fraction
+from typing import Any
+
+from fesinc.model.linear import LinearSystem
+
+Q = Any  # flint.fmpq (python-flint ships no type information)
+
+
+def _fmpq() -> Any:
+    import flint
+
+    return flint.fmpq
+
+
+class LocalSimplex:
+    """The rows around a ball of a system's variables, the border held at ``values``.
+
+    Variables of the tableau are numbered as they come: system variables (``glob`` maps
+    them back) and one slack per row of two or more terms. ``rows[b]`` expresses basic
+    ``b`` over non-basic variables, ``cols[j]`` lists the basic ones whose rows hold ``j``.
+
+    Parameters
+    ----------
+    system
+        The whole system.
+    var_rows, row_vars
+        Its rows per variable and variables per row.
+    bounds
+        Each variable's bounds from its single-variable rows (``None``: no end).
+    values
+        A solution of the whole system (read for each variable when it enters the
+        tableau; a variable's value may change afterwards only once it is in).
+    free
+        Whether a variable is still free (its held value proves nothing).
+    """
+
+    def __init__(self, system: LinearSystem, var_rows: Sequence[Sequence[int]],
+                 row_vars: Sequence[Sequence[int]],
+                 bounds: tuple[Sequence[Fraction | None], Sequence[Fraction | None]],
+                 values: Sequence[Fraction], free: Callable[[int], bool]) -> None:
+        self.q = _fmpq()
+        self.system = system
+        self.var_rows, self.row_vars = var_rows, row_vars
+        self.bounds = bounds
+        self.values = values
+        self.is_free = free
+        self.rows: dict[int, dict[int, Q]] = {}
+        self.cols: dict[int, set[int]] = {}
+        self.lo: list[Q | None] = []
+        self.hi: list[Q | None] = []
+        self.beta: list[Q] = []
+        self.start: list[Q] = []  # each variable's value when it entered
+        self.local: dict[int, int] = {}  # system variable -> tableau variable
+        self.glob: list[int] = []  # tableau variable -> system variable (-1: a slack)
+        self.border: set[int] = set()  # tableau variables held at their value
+        self.ball: set[int] = set()  # system variables whose rows are all in
+        self.added: set[int] = set()  # rows in the tableau
+
+    def _of(self, x: Fraction | None) -> Q | None:
+        return None if x is None else self.q(x.numerator, x.denominator)
+
+    def value(self, g: int) -> Fraction:
+        """System variable ``g``'s value in the tableau's solution.
+
+        Parameters
+        ----------
+        g
+            A system variable.
+
+        Returns
+        -------
+        Fraction
+            Its value (outside the tableau: the value it was given).
+        """
+        j = self.local.get(g)
+        if j is None:
+            return self.values[g]
+        x = self.beta[j]
+        return Fraction(int(x.p), int(x.q))
+
+    def moved(self, g: int) -> bool:
+        """Whether ``g``'s value differs from the one it had when it entered.
+
+        Parameters
+        ----------
+        g
+            A system variable.
+
+        Returns
+        -------
+        bool
+            True when the tableau's solution moved it.
+        """
+        j = self.local.get(g)
+        return j is not None and self.beta[j] != self.start[j]
+
+    def _new(self, lo: Q | None, hi: Q | None, x: Q, g: int) -> int:
+        j = len(self.beta)
+        self.lo.append(lo)
+        self.hi.append(hi)
+        self.beta.append(x)
+        self.start.append(x)
+        self.glob.append(g)
+        self.cols[j] = set()
+        return j
+
+    def _var(self, g: int) -> int:
+        """``g``'s tableau variable; a new one is border, held at its value."""
+        j = self.local.get(g)
+        if j is None:
+            x = self._of(self.values[g])
+            j = self.local[g] = self._new(x, x, x, g)
+            self.border.add(j)
+        return j
+
+    def _row(self, r: int) -> None:
+        """Row ``r`` as a slack over the non-basic variables (basic ones substituted)."""
+        row = self.system.rows[r]
+        expr: dict[int, Q] = {}
+        value = self.q(0)
+        for g, c in row.terms:
+            j = self._var(g)
+            qc = self.q(c.numerator, c.denominator)
+            value += qc * self.beta[j]
+            basic = self.rows.get(j)
+            for k, a in (basic.items() if basic is not None else ((j, 1),)):
+                expr[k] = expr.get(k, 0) + qc * a
+        s = self._new(self._of(row.lo), self._of(row.hi), value, -1)
+        self.rows[s] = expr = {k: a for k, a in expr.items() if a}
+        for k in expr:
+            self.cols[k].add(s)
+        self.added.add(r)
+
+    def grow(self, g: int) -> None:
+        """Take ``g`` into the ball: its own bounds instead of its held value, and every
+        row it is in.
+
+        Parameters
+        ----------
+        g
+            A system variable.
+
+        Returns
+        -------
+        None
+            The tableau grows in place.
+        """
+        if g in self.ball:
+            return
+        j = self._var(g)
+        self.ball.add(g)
+        self.border.discard(j)
+        self.lo[j], self.hi[j] = self._of(self.bounds[0][g]), self._of(self.bounds[1][g])
+        for r in self.var_rows[g]:
+            if r not in self.added and len(self.row_vars[r]) > 1:
+                self._row(r)
+
+    def hold(self, g: int) -> None:
+        """Fix ball variable ``g`` at its current value (it is placed).
+
+        Parameters
+        ----------
+        g
+            A system variable of the ball.
+
+        Returns
+        -------
+        None
+            Its bounds become its value.
+        """
+        j = self.local[g]
+        self.lo[j] = self.hi[j] = self.beta[j]
+
+    def closest(self, g: int, x: Fraction) -> Fraction:
+        """The point nearest to ``x`` that ``g`` can take with every held variable that is
+        no longer free at its value (the tableau's solution moves there).
+
+        Parameters
+        ----------
+        g
+            A free system variable.
+        x
+            The value wanted.
+
+        Returns
+        -------
+        Fraction
+            ``x`` when attainable, else the end of ``g``'s domain on ``x``'s side.
+        """
+        self.grow(g)
+        j = self.local[g]
+        want = self._of(x)
+        sign = 1 if self.beta[j] < want else -1
+        ends = self.hi if sign > 0 else self.lo
+        own = ends[j]
+        if own is None or (own - want) * sign > 0:  # the wanted value caps the optimisation
+            ends[j] = want
+        while self.beta[j] != want:
+            self._optimise(j, sign)
+            if self.beta[j] == want:
+                break
+            loose = [self.glob[k] for k in self.rows.get(j, ())
+                     if k in self.border and self.is_free(self.glob[k])]
+            if not loose:
+                break  # the optimum rests on real rows and placed values only: the end
+            for u in loose:
+                self.grow(u)
+        ends[j] = own
+        return self.value(g)
+
+    def _optimise(self, v: int, sign: int) -> None:
+        """Maximise ``sign * x_v`` from the current (feasible) solution, by Bland's rule."""
+        lo, hi, beta, rows, cols = self.lo, self.hi, self.beta, self.rows, self.cols
+        while True:
+            row = rows.get(v)
+            entering, d = -1, 0
+            for j, a in (sorted(row.items()) if row is not None else ((v, 1),)):
+                c = a if sign > 0 else -a
+                if c > 0 and (hi[j] is None or beta[j] < hi[j]):
+                    entering, d = j, 1
+                    break
+                if c < 0 and (lo[j] is None or beta[j] > lo[j]):
+                    entering, d = j, -1
+                    break
+            if entering < 0:
+                return
+            j = entering
+            own = hi[j] if d > 0 else lo[j]
+            step = None if own is None else abs(own - beta[j])
+            leave = -1
+            for r in sorted(cols[j]):
+                rate = rows[r][j] * d
+                bound = hi[r] if rate > 0 else lo[r]
+                if bound is None:
+                    continue
+                s = (bound - beta[r]) / rate
+                if step is None or s < step:
+                    step, leave = s, r
+            if step is None:
+                return  # unbounded: the caller's cap on ``v`` prevents it
+            self._move(j, step * d)
+            if leave >= 0:
+                self._pivot(leave, j)
+
+    def _move(self, j: int, delta: Q) -> None:
+        """Change non-basic ``j`` by ``delta`` and every basic variable with it."""
+        if not delta:
+            return
+        beta, rows = self.beta, self.rows
+        beta[j] += delta
+        for r in self.cols[j]:
+            beta[r] += rows[r][j] * delta
+
+    def _pivot(self, b: int, j: int) -> None:
+        """Basic ``b`` leaves, non-basic ``j`` enters (the solution unchanged)."""
+        rows, cols = self.rows, self.cols
+        row = rows.pop(b)
+        a = row.pop(j)
+        for k in row:
+            cols[k].discard(b)
+        cols[j].discard(b)
+        new = {k: -c / a for k, c in row.items()}  # x_j = (x_b - sum a_k x_k) / a
+        new[b] = 1 / a
+        users = cols.pop(j)
+        cols[b] = {*users, j}
+        for r in users:
+            rrow = rows[r]
+            f = rrow.pop(j)
+            for k, c in new.items():
+                y = rrow.get(k, 0) + f * c
+                if y:
+                    if k not in rrow:
+                        cols[k].add(r)
+                    rrow[k] = y
+                elif k in rrow:
+                    del rrow[k]
+                    cols[k].discard(r)
+        rows[j] = new
+        for k in new:
+            if k != b:
+                cols[k].add(j)

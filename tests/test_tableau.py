@@ -1,0 +1,67 @@
+"""The drag's local simplex gives the exact conditional domain's nearest point: on random
+systems around a known solution, each question (a variable and a wanted value, the
+variables placed so far held) is answered as the exact backend's domains of the whole
+system say, and the tableau's solution satisfies every row."""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from fesinc.backends import get
+from fesinc.model.linear import LinearSystem, Row, Source, evaluate
+from fesinc.strategies._tableau import LocalSimplex
+from fesinc.strategies.values import clamp
+
+F = Fraction
+COEFFICIENTS = (F(1), F(-1), F(2), F(-3, 10), F(7, 10), F(3, 2))
+quarter = st.integers(-8, 8).map(lambda k: F(k, 4))
+slack = st.integers(0, 6).map(lambda k: F(k, 4))
+
+
+@st.composite
+def systems(draw: st.DrawFn) -> tuple[LinearSystem, list[Fraction]]:
+    """Rows of one to four terms around a point, every variable bounded by its own row
+    (a bound row, an equality or a range), the point a solution."""
+    n = draw(st.integers(2, 7))
+    point = [draw(quarter) for _ in range(n)]
+    rows = [Row(((i, F(1)),), point[i] - draw(slack), point[i] + draw(slack), f"b{i}",
+                Source.CONSTRAINT) for i in range(n)]
+    for k in range(draw(st.integers(1, 9))):
+        vs = draw(st.lists(st.integers(0, n - 1), min_size=2, max_size=4, unique=True))
+        terms = tuple((i, draw(st.sampled_from(COEFFICIENTS))) for i in vs)
+        value = sum((c * point[i] for i, c in terms), F(0))
+        lo = None if draw(st.booleans()) else value - draw(slack)
+        hi = None if lo is not None and draw(st.booleans()) else value + draw(slack)
+        rows.append(Row(terms, lo, hi, f"r{k}", Source.CONSTRAINT))
+    return LinearSystem(tuple(f"x{i}" for i in range(n)), tuple(rows)), point
+
+
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.data())
+def test_each_answer_is_the_exact_domains_nearest_point(data: st.DataObject) -> None:
+    system, point = data.draw(systems())
+    n = len(point)
+    var_rows: list[list[int]] = [[] for _ in range(n)]
+    row_vars = [tuple(i for i, _ in r.terms) for r in system.rows]
+    for r, vs in enumerate(row_vars):
+        for i in vs:
+            var_rows[i].append(r)
+    bounds = ([r.lo for r in system.rows[:n]], [r.hi for r in system.rows[:n]])
+    held = data.draw(st.sets(st.integers(0, n - 1), max_size=min(2, n - 1)))
+    placed = {i: point[i] for i in held}
+    tab = LocalSimplex(system, var_rows, row_vars, bounds, point, lambda g: g not in placed)
+    exact = get("exact")
+    for _ in range(data.draw(st.integers(1, n - len(placed)))):
+        g = data.draw(st.sampled_from([i for i in range(n) if i not in placed]))
+        x = data.draw(quarter)
+        lo, hi = exact.domains(system, {f"x{i}": y for i, y in placed.items()})[f"x{g}"]
+        assert lo is not None and hi is not None
+        assert tab.closest(g, x) == clamp(x, lo, hi)
+        tab.hold(g)
+        placed[g] = tab.value(g)
+        solution = {f"x{i}": tab.value(i) for i in range(n)}
+        assert not evaluate(system, solution)
+        assert all(solution[f"x{i}"] == y for i, y in placed.items())
