@@ -48,6 +48,7 @@ from collections import deque
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from fractions import Fraction
+from functools import cached_property
 from typing import NoReturn
 
 from fesinc.api import backend_for
@@ -217,6 +218,11 @@ class _Placement:
                 else:
                     self.violated.discard(r)
 
+    def put(self, i: int, x: Fraction) -> None:
+        """Place ``i`` at ``x`` without following the broken rows (a walk whose values
+        are proven feasible; the final check reads the rows)."""
+        self.placed[i] = self.tentative[i] = x
+
     def changed(self) -> list[int]:
         """The variables whose tentative value differs from the previous one (only a
         placed one's can)."""
@@ -295,11 +301,11 @@ class _DomainOracle:
     bounds attainable, outer ones valid) until a value choice on them is exact."""
 
     def __init__(self, placement: _Placement, hood: _Neighbourhood, backend: Backend,
-                 bounder: Backend, domains: Domains | None) -> None:
+                 bounder: str | Backend | None, domains: Domains | None) -> None:
         self.placement = placement
         self.hood = hood
         self.backend = backend
-        self.bounder = bounder
+        self.bounder_spec = bounder
         self.tol = backend.capabilities.tolerance
         self.bounds = self._start(domains)
         self.fresh: set[int] = set()  # whose bounds the backend gave under the assignment
@@ -348,6 +354,11 @@ class _DomainOracle:
             return (backend or self.backend).domains(system, fixed)
         except BackendFailedError:
             return None
+
+    @cached_property
+    def bounder(self) -> Backend:
+        """The outer bounder, looked up when first asked for (a drag may never ask)."""
+        return _bounder(self.bounder_spec, self.backend)
 
     def ask_outer(self, system: LinearSystem) -> Domains | None:
         """Outer bounds of a local system: any superset serves, so the bounder answers
@@ -705,7 +716,8 @@ class _Walk:
     variable at its value choice on bounds the oracle makes exact, proven attainable by
     the witnesses), then the exact check of every row that changed."""
 
-    def __init__(self, model: Model, strategy: Strategy, backend: Backend, bounder: Backend,
+    def __init__(self, model: Model, strategy: Strategy, backend: Backend,
+                 bounder: str | Backend | None,
                  pins: Mapping[str, Fraction], targets: Mapping[str, Fraction],
                  domains: Domains | None, suspects: Iterable[str] | None) -> None:
         self.model = model
@@ -835,29 +847,38 @@ class _Walk:
         tab = LocalSimplex(p.system, graph.var_rows, graph.row_vars, (graph.lo, graph.hi),
                            p.tentative, p.free)
         exact = self.oracle.exact  # the given domains: exact for the first target only
+        T = p.tentative
         for i, x in self.targets.items():
             if exact:
                 x = clamp(x, *self.oracle.bounds[i])
                 exact = False
-            p.place(i, tab.closest(i, x))
-            tab.hold(i)
+            old, T[i] = T[i], x
+            if i in tab.local or any(p.broken(r, T) for r in graph.var_rows[i]):
+                T[i] = old  # the rest must move: the simplex finds how far it can go
+                x = tab.closest(i, x)
+                tab.hold(i)
+            p.put(i, x)
         p.keys = keys = order_keys(self.model, self.strategy.order)
         loose = {g for g in tab.ball if p.free(g)}
-        heap = [(keys[g], g) for g in loose if tab.moved(g)]
+        queued = {g for g in loose if tab.moved(g)}
+        heap = [(keys[g], g) for g in queued]
         heapq.heapify(heap)
         while heap:
             key, i = heapq.heappop(heap)
+            queued.discard(i)
             if not p.free(i) or not tab.moved(i):
                 continue
             p.upto = key
             for g in [g for g in loose if not p.free(g)]:  # passed at their previous values
                 tab.hold(g)
                 loose.discard(g)
-            p.place(i, tab.closest(i, prev[i]))
+            p.put(i, tab.closest(i, prev[i]))
             tab.hold(i)
-            loose = {g for g in tab.ball if p.free(g)}
+            loose.discard(i)
+            loose.update(g for g in tab.ball if g not in loose and p.free(g))
             for g in loose:
-                if tab.moved(g):
+                if g not in queued and tab.moved(g):
+                    queued.add(g)
                     heapq.heappush(heap, (keys[g], g))
 
     def _witness_moved(self, where: Iterable[int]) -> None:
@@ -968,7 +989,7 @@ def resolve(model: Model, strategy: Strategy | None = None,
         The backend cannot be used for this model.
     """
     b = backend_for(backend, model)
-    run = _Walk(model, strategy or model.strategy, b, _bounder(bounder, b), dict(fixed or {}),
+    run = _Walk(model, strategy or model.strategy, b, bounder, dict(fixed or {}),
                 dict(targets or {}), domains, suspects)
     return run.run()
 
