@@ -91,9 +91,13 @@ class MoveResult:
 
 @dataclass(frozen=True)
 class _State:
+    """One state of the session. In the undo/redo history beyond
+    :attr:`Session.history_kept` steps from the present, ``domains`` is ``None`` (the
+    certificates are most of a state's memory) until the state is restored."""
+
     model: Model
     backend: Backend
-    domains: Domains
+    domains: Domains | None
 
 
 def _origins_conflict(system: LinearSystem, backend: Backend,
@@ -186,6 +190,7 @@ class Session:
     @property
     def domains(self) -> Domains:
         """The domains of every variable under the current constraints and freezes."""
+        assert self._state.domains is not None  # the present state always has them
         return self._state.domains
 
     @property
@@ -262,7 +267,8 @@ class Session:
         ensure_accepts(backend, system)
         certifies = (backend.capabilities.certifies and isinstance(backend, CertifyingBackend)
                      and backend.capabilities.kind_for(system) is DomainKind.EXACT)
-        if certifies and before is not None and edit is not None:
+        if certifies and before is not None and before.domains is not None \
+                and edit is not None:
             from fesinc.backends._update import Refused, updated_domains
 
             try:
@@ -342,6 +348,7 @@ class Session:
         self._undo.append((label, self._state))
         self._redo.clear()
         self._state = state
+        self._lighten(self._undo)
 
     # --- operations ----------------------------------------------------------------------------
 
@@ -920,7 +927,7 @@ class Session:
             result = None
         if result is not None and result.status is Status.INFEASIBLE:
             system = model.system.with_fixed(fixed)
-            refused = Domains(Status.INFEASIBLE, st.backend.name, st.domains.kind,
+            refused = Domains(Status.INFEASIBLE, st.backend.name, self.domains.kind,
                               conflict=result.conflict)
             conflict, by = self._conflict(system, st.backend, refused)
             raise InconsistentError(f"{label} would break the constraints",
@@ -1126,10 +1133,46 @@ class Session:
     def _step(self, source: list[tuple[str, _State]], target: list[tuple[str, _State]]) -> bool:
         if not source:
             return False
-        label, state = source.pop()
+        label, state = source[-1]
+        if state.domains is None:
+            state = self._restored(state)
+        source.pop()
         target.append((label, self._state))
         self._state = state
+        self._lighten(target)
         return True
+
+    #: How many undo (and redo) steps from the present keep their domains and
+    #: certificates; older ones keep only their model, and their domains are carried
+    #: over from the present state's when one of them is restored (as for any edit).
+    history_kept: int = 8
+
+    def _lighten(self, stack: list[tuple[str, _State]]) -> None:
+        """Drop the domains of the step that has just moved beyond :attr:`history_kept`."""
+        at = len(stack) - 1 - self.history_kept
+        if at < 0 or stack[at][1].domains is None:
+            return
+        label, state = stack[at]
+        light = replace(state, domains=None)
+        stack[at] = (label, light)
+        if self._saved is state:
+            self._saved = light
+
+    def _restored(self, state: _State) -> _State:
+        """``state`` with its domains again: carried over from the present state's
+        certificates when the backend is the same (an undo is an edit like any other),
+        else computed afresh. They are the domains it had: they are exact."""
+        from fesinc.backends._update import edit_between
+
+        model, present = state.model, self._state
+        edit = (edit_between(present.model.system, model.system)
+                if present.backend is state.backend else None)
+        domains = self._consistent(model, state.backend, "restoring the history", present,
+                                   edit)
+        restored = replace(state, domains=domains)
+        if self._saved is state:
+            self._saved = restored
+        return restored
 
     def _rebase_audio(self, target: Path) -> None:
         """Rewrite a relative ``audio`` (in the state and in the undo/redo history) so it

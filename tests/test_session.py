@@ -212,6 +212,35 @@ def test_moving_a_frozen_point_changes_nothing() -> None:
 
 # --- the other operations, each undoable -------------------------------------------
 
+def test_history_beyond_the_kept_steps_keeps_models_and_restores_exact_domains(
+        tmp_path: Path) -> None:
+    """Undo steps older than ``history_kept`` drop their domains (a state's memory is
+    mostly its certificates); undoing and redoing into them gives back the very domains
+    they had, and ``dirty`` still knows the saved state."""
+    s = Session(fesinc.load(EXAMPLES / "smile.json"), "lp")
+    s.history_kept = 1
+    seen = [(s.model, s.domains.bounds)]
+    for edit in (lambda: s.freeze("ly1.t"), lambda: s.move("ly2", v=F(3, 5)),
+                 lambda: s.freeze("ly3"), lambda: s.set_backend("interval"),
+                 lambda: s.unfreeze("ly1.t")):
+        edit()
+        seen.append((s.model, s.domains.bounds))
+        if len(seen) == 2:
+            s.save(tmp_path / "saved.json")
+    assert len(s.history) == 5
+    assert [state.domains is None for _, state in s._undo] == [True] * 4 + [False]
+    saved = seen[1][0]
+    back = [(s.model, s.domains.bounds, s.dirty)]
+    while s.undo():
+        back.append((s.model, s.domains.bounds, s.dirty))
+    assert [(m, b) for m, b, _ in back[::-1]] == seen
+    assert [dirty for m, _, dirty in back] == [m is not saved for m, _, _ in back]
+    assert s.domains.certificates is not None  # carried back, certified again
+    while s.redo():
+        assert s.domains.bounds == next(b for m, b in seen if m is s.model)
+    assert s.model is seen[-1][0] and s.dirty
+
+
 def test_operations_and_their_undo() -> None:
     s = Session(fesinc.load(EXAMPLES / "smile.json"), "exact")
     states = [s.model]

@@ -122,6 +122,7 @@ class SessionMachine(RuleBasedStateMachine):
             make = generate_scene if kind == "generated" else generate_chain_scene
             model = make(what, seed=seed)
         self.s = Session(model, BACKEND)
+        self.s.history_kept = 2  # deeper undo steps get their domains back when restored
         self.certified = self.s.domains.certificates is not None or (
             REQUIRE_CERTIFICATES and self.s.backend.capabilities.certifies)
 
