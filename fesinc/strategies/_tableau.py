@@ -235,27 +235,27 @@ class LocalSimplex:
         while True:
             row = rows.get(v)
             entering, d = -1, 0
-            for j, a in (sorted(row.items()) if row is not None else ((v, 1),)):
+            for j, a in (row.items() if row is not None else ((v, 1),)):
+                if entering >= 0 and j > entering:
+                    continue
                 c = a if sign > 0 else -a
                 if c > 0 and (hi[j] is None or beta[j] < hi[j]):
                     entering, d = j, 1
-                    break
-                if c < 0 and (lo[j] is None or beta[j] > lo[j]):
+                elif c < 0 and (lo[j] is None or beta[j] > lo[j]):
                     entering, d = j, -1
-                    break
             if entering < 0:
                 return
             j = entering
             own = hi[j] if d > 0 else lo[j]
             step = None if own is None else abs(own - beta[j])
             leave = -1
-            for r in sorted(cols[j]):
+            for r in cols[j]:
                 rate = rows[r][j] * d
                 bound = hi[r] if rate > 0 else lo[r]
                 if bound is None:
                     continue
                 s = (bound - beta[r]) / rate
-                if step is None or s < step:
+                if step is None or s < step or (s == step and leave >= 0 and r < leave):
                     step, leave = s, r
             if step is None:
                 return  # unbounded: the caller's cap on ``v`` prevents it
