@@ -423,7 +423,7 @@ def _solve_blocks(model: _Model, cols: Ints, comp: Ints, lo_res: Floats, hi_res:
             if opened.any():
                 cost[:] = 0.0
                 cost[opened] = sign
-                absorb(state.solve(cost), state.where)
+                absorb(state.solve(cost, dual=True), state.where)
     # local relaxations, all in one LP: a bound that a witness attains and that a
     # neighbourhood's rows alone already imply is exact
     if local_hops and (open_lo.any() or open_hi.any()):
@@ -495,8 +495,13 @@ class _Run:
         if 2 * len(where) <= len(self.where):
             self.start(where)
 
-    def solve(self, cost: Floats, *, allow_unbounded: bool = False) -> Floats:
+    def solve(self, cost: Floats, *, allow_unbounded: bool = False, dual: bool = False,
+              ) -> Floats:
         """The optimum for ``cost``; a status that contradicts the bounds is retried cold.
+
+        ``dual``: by the dual simplex, for an objective far from the last one (a summed
+        witness objective: half the iterations of the primal at 4000 CPs, 6607 against
+        12637); the primal suits the one-bound changes that follow (a pivot or two).
 
         Every column of the model has finite outer bounds unless ``allow_unbounded``,
         so "unbounded" (or "infeasible", after a feasible start) is a claim of the
@@ -504,8 +509,12 @@ class _Run:
         ``kUnbounded`` for a bounded objective (issue 17's rover networks).
         """
         self.h.changeColsCost(len(self.where), self.idx, cost[self.where])
+        if dual:
+            self.h.setOptionValue("simplex_strategy", 1)
         status = _highs.run(self.h, doubt=("infeasible",) if allow_unbounded
                             else ("infeasible", "unbounded"))
+        if dual:
+            self.h.setOptionValue("simplex_strategy", 4)
         if status == "optimal":
             return _highs.values(self.h)
         if status == "unbounded" and allow_unbounded:
