@@ -8,6 +8,7 @@ import itertools
 from fractions import Fraction
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -194,3 +195,63 @@ def test_float_search_count_equals_the_exact_search_on_real_channels() -> None:
             xs, ys = [f for f, _ in run], [v for _, v in run]
             assert len(fit_free(xs, ys, Fraction(2), lo, hi).frames) == \
                 len(freefit._exact(xs, ys, Fraction(2), lo, hi).frames)
+
+
+@st.composite
+def long_curves(draw: st.DrawFn) -> tuple[list[int], list[Fraction], Fraction]:
+    """Holds, ramps and noise on a quarter grid, samples every frame or every second one,
+    tolerances on the same grid (so ties at the tolerance are common)."""
+    level = Fraction(draw(st.integers(-8, 8)))
+    ys: list[Fraction] = []
+    for kind, n, k in draw(st.lists(st.tuples(st.sampled_from(["hold", "ramp", "noise"]),
+                                              st.integers(1, 30), st.integers(-8, 8)),
+                                    min_size=1, max_size=8)):
+        for _ in range(n):
+            if kind == "ramp":
+                level += Fraction(k, 4)
+            noise = Fraction(draw(st.integers(-4, 4)), 4) if kind == "noise" else 0
+            ys.append(level + noise)
+    step = draw(st.sampled_from([1, 2]))
+    tol = draw(st.sampled_from([Fraction(0), Fraction(1, 4), Fraction(1, 2), Fraction(1),
+                                Fraction(3, 2)]))
+    return list(range(0, step * len(ys), step)), ys, tol
+
+
+@settings(max_examples=60, deadline=None)
+@given(long_curves())
+def test_the_compiled_search_needs_as_many_points_as_the_python_one(
+        case: tuple[list[int], list[Fraction], Fraction]) -> None:
+    pytest.importorskip("numba")
+    xs, ys, tol = case
+    lo, hi = min(ys), max(ys)
+    python = freefit._fit_python(xs, ys, tol, lo, hi)
+    compiled = freefit._fit_compiled(freefit.kernel(), np.asarray(xs, dtype=np.int64),
+                                     np.asarray([y * 4 for y in ys], dtype=np.int64), 4,
+                                     tol, lo, hi)
+    # None: its polyline failed the exact check (a tie), the Python searches take over
+    assert compiled is None or len(compiled.frames) == len(python.frames)
+    assert compiled is None or compiled.max_error == check(xs, ys, compiled.frames,
+                                                           compiled.values) <= tol
+    assert len(fit_free(xs, ys, tol, lo, hi).frames) == len(python.frames)
+
+
+def test_the_compiled_search_fits_the_real_take_itself() -> None:
+    """On a real take (15 s of it, every 15th channel) the compiled polylines pass the
+    exact check (no fallback), with the Python search's counts."""
+    pytest.importorskip("numba")
+    from fesinc.interop.arkit import read_arkit
+    from fesinc.interop.recording import ScaledRun
+
+    rec = read_arkit(DATA / "livelinkface" / "alex_rom_4.csv")
+    compiled = 0
+    for tr in rec.tracks[::15]:
+        assert isinstance(tr.runs[0], ScaledRun)
+        run = ScaledRun(tr.runs[0].frames[:450], tr.runs[0].nums[:450], tr.runs[0].den)
+        lo, hi = min(tr.lo, run.extent()[0]), max(tr.hi, run.extent()[1])
+        tol = (hi - lo) / 200
+        fast = freefit._fit_compiled(freefit.kernel(), run.frames, run.nums, run.den, tol,
+                                     lo, hi)
+        python = freefit._fit_python(run.frames.tolist(), [v for _, v in run], tol, lo, hi)
+        assert fast is None or len(fast.frames) == len(python.frames)
+        compiled += fast is not None
+    assert compiled >= 4  # of 5

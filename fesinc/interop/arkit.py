@@ -26,11 +26,15 @@ import csv
 import io
 import os
 import re
+from collections.abc import Sequence
 from fractions import Fraction
 from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 from fesinc.errors import FormatError
-from fesinc.interop.recording import Recording, Sample, Track
+from fesinc.interop.recording import Recording, Sample, ScaledRun, Track
 from fesinc.model.numbers import MAX_MAGNITUDE
 
 #: The 52 ARKit blendshapes (ARFaceAnchor.BlendShapeLocation), in Live Link Face's order.
@@ -107,6 +111,38 @@ def _number(cell: str, source: str, line: int, column: str) -> Fraction:
     return x
 
 
+def _cell(cell: str, seen: dict[str, Fraction], source: str, line: int,
+          column: str) -> Fraction:
+    x = seen.get(cell)
+    if x is None:
+        x = seen[cell] = _number(cell.strip(), source, line, column)
+    return x
+
+
+_PLAIN = re.compile(r"-?\d+(?:\.\d+)?(?:,-?\d+(?:\.\d+)?)*")
+
+
+def _decimals(cells: list[str]) -> tuple[Any, int] | None:
+    """A column of plain decimals (what the app writes) as exact int64 numerators over
+    one power of ten, parsed by numpy; ``None`` for anything else (or too many digits,
+    or beyond ±1e15), which the cell-by-cell reader handles."""
+    if not _PLAIN.fullmatch(",".join(cells)):
+        return None
+    text = np.asarray(cells)
+    dot = np.strings.find(text, ".")
+    length = np.strings.str_len(text)
+    places = np.where(dot >= 0, length - dot - 1, 0)
+    most = int(places.max())
+    if int(np.where(dot >= 0, dot, length).max()) + most > 18:  # int64 holds 18 digits
+        return None
+    nums = np.strings.replace(text, ".", "").astype(np.int64) \
+        * np.power(10, most - places, dtype=np.int64)
+    den = 10**most
+    if int(np.abs(nums).max()) > MAX_MAGNITUDE * den:
+        return None
+    return nums, den
+
+
 def parse_arkit(text: str, source: str = "<string>", name: str = "",
                 fps: int | None = None) -> Recording:
     """Parse Live Link Face CSV text; every error names ``source`` and the line."""
@@ -137,8 +173,6 @@ def parse_arkit(text: str, source: str = "<string>", name: str = "",
     if not channels:
         raise _fail(source, hline, "no ARKit blendshape column in the header")
     stamps: list[tuple[int, tuple[int, int, int, int]]] = []
-    values: list[list[Fraction]] = []
-    seen_values: dict[str, Fraction] = {}  # takes repeat values (0.0000000000): parse once
     for line, row in numbered[1:]:
         if len(row) != len(cols):
             raise _fail(source, line, f"the row has {len(row)} fields but the header has "
@@ -149,15 +183,7 @@ def parse_arkit(text: str, source: str = "<string>", name: str = "",
         except ValueError:
             raise _fail(source, line, f"BlendShapeCount {row[i_count]!r} is not an "
                                       "integer") from None
-        out: list[Fraction] = []
-        for k, _pname in channels:
-            cell = row[k]
-            x = seen_values.get(cell)
-            if x is None:
-                x = seen_values[cell] = _number(cell.strip(), source, line, cols[k])
-            out.append(x)
-        values.append(out)
-    if not values:
+    if not stamps:
         raise _fail(source, hline, "no data rows after the header")
     rate = fps if fps is not None else _infer_fps(stamps)
     frames: list[int] = []
@@ -171,10 +197,19 @@ def parse_arkit(text: str, source: str = "<string>", name: str = "",
                                       f"{frames[-1]} at {rate} fps)")
         frames.append(f)
     first = frames[0]
+    at = np.asarray(frames, dtype=np.int64) - first
     tracks: list[Track] = []
-    for col, (_k, pname) in enumerate(channels):
-        run: tuple[Sample, ...] = tuple((f - first, vals[col])
-                                        for f, vals in zip(frames, values, strict=True))
+    seen_values: dict[str, Fraction] = {}  # takes repeat values (0.0000000000): parse once
+    for k, pname in channels:
+        cells = [row[k] for _, row in numbered[1:]]
+        scaled = _decimals(cells)
+        run: Sequence[Sample]
+        if scaled is not None:
+            run = ScaledRun(at, *scaled)
+        else:  # not all plain decimals: cell by cell (also for the error's line)
+            run = tuple((f - first, _cell(cell, seen_values, source, line, cols[k]))
+                        for f, cell, (line, _) in zip(frames, cells, numbered[1:],
+                                                      strict=True))
         lo, hi = _range(pname)
         tracks.append(Track(name=pname, lo=lo, hi=hi, runs=(run,)))
     notes = []

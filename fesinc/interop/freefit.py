@@ -442,20 +442,110 @@ def check(xs: Sequence[int], ys: Sequence[Fraction], frames: Sequence[int],
 
 
 def fit_free(xs: Sequence[int], ys: Sequence[Fraction], tolerance: Fraction,
-             lo: Fraction | None = None, hi: Fraction | None = None) -> FreeFit:
+             lo: Fraction | None = None, hi: Fraction | None = None, *,
+             use_kernel: bool | None = None) -> FreeFit:
     """The fewest vertices on the frame grid, values in ``[lo, hi]`` (default: the
-    samples' span), whose polyline is within ``tolerance`` of every sample."""
+    samples' span), whose polyline is within ``tolerance`` of every sample.
+
+    Parameters
+    ----------
+    xs, ys
+        The samples: strictly increasing frames, exact values.
+    tolerance
+        The largest distance allowed from any sample.
+    lo, hi
+        The range the vertex values must stay in.
+    use_kernel
+        The float search compiled with numba (:func:`kernel`): ``None`` when numba is
+        installed, ``False`` never (the Python search), ``True`` always.
+
+    Returns
+    -------
+    FreeFit
+        The vertices, checked exactly.
+    """
     from fesinc.interop.fit import check_samples
 
     if check_samples(xs, ys, tolerance) == 0:
         return FreeFit((), (), Fraction(0))
-    low = min(ys) if lo is None else Fraction(lo)
-    high = max(ys) if hi is None else Fraction(hi)
-    if low > min(ys) or high < max(ys):
-        raise ModelError("the value range must contain every sample", where="fit")
+    low, high = _value_range(min(ys), max(ys), lo, hi)
     if len(xs) == 1:
         return FreeFit((xs[0],), (ys[0],), Fraction(0))
     tol = Fraction(tolerance)
+    search = _compiled(use_kernel)
+    if search is not None:
+        den = math.lcm(*(y.denominator for y in ys))
+        nums = [y.numerator * (den // y.denominator) for y in ys]
+        if max(map(abs, nums)) < 2**62:
+            import numpy as np
+
+            fast = _fit_compiled(search, np.asarray(xs, dtype=np.int64),
+                                 np.asarray(nums, dtype=np.int64), den, tol, low, high)
+            if fast is not None:
+                return fast
+    return _fit_python(xs, ys, tol, low, high)
+
+
+def fit_free_scaled(frames: Any, nums: Any, den: int, tolerance: Fraction,
+                    lo: Fraction | None = None, hi: Fraction | None = None, *,
+                    use_kernel: bool | None = None) -> FreeFit:
+    """:func:`fit_free` for samples held as numpy integers, values ``nums / den`` (what a
+    fast reader makes: no Python object per sample on the compiled path).
+
+    Parameters
+    ----------
+    frames, nums
+        int64 arrays: strictly increasing frames, value numerators.
+    den
+        The values' common denominator (positive).
+    tolerance, lo, hi, use_kernel
+        As for :func:`fit_free`.
+
+    Returns
+    -------
+    FreeFit
+        The vertices, checked exactly.
+    """
+    import numpy as np
+
+    x = np.asarray(frames, dtype=np.int64)
+    yn = np.asarray(nums, dtype=np.int64)
+    if len(x) != len(yn):
+        raise ModelError(f"{len(x)} sample times but {len(yn)} values", where="fit")
+    if tolerance < 0:
+        raise ModelError(f"tolerance must be >= 0, got {tolerance}", where="tolerance")
+    bad = np.flatnonzero(np.diff(x) <= 0)
+    if len(bad):
+        k = int(bad[0])
+        raise ModelError(f"sample times must increase strictly ({x[k]} then {x[k + 1]})",
+                         where="fit")
+    if len(x) == 0:
+        return FreeFit((), (), Fraction(0))
+    low, high = _value_range(Fraction(int(yn.min()), den), Fraction(int(yn.max()), den),
+                             lo, hi)
+    if len(x) == 1:
+        return FreeFit((int(x[0]),), (Fraction(int(yn[0]), den),), Fraction(0))
+    tol = Fraction(tolerance)
+    search = _compiled(use_kernel)
+    if search is not None:
+        fast = _fit_compiled(search, x, yn, den, tol, low, high)
+        if fast is not None:
+            return fast
+    return _fit_python(x.tolist(), [Fraction(v, den) for v in yn.tolist()], tol, low, high)
+
+
+def _value_range(ymin: Fraction, ymax: Fraction, lo: Fraction | None,
+                 hi: Fraction | None) -> tuple[Fraction, Fraction]:
+    low = ymin if lo is None else Fraction(lo)
+    high = ymax if hi is None else Fraction(hi)
+    if low > ymin or high < ymax:
+        raise ModelError("the value range must contain every sample", where="fit")
+    return low, high
+
+
+def _fit_python(xs: Sequence[int], ys: Sequence[Fraction], tol: Fraction, low: Fraction,
+                high: Fraction) -> FreeFit:
+    """The Python float search (merged, then unmerged), then the exact fallbacks."""
     scale = float(high - low) or 1.0
     fys = [float(y) for y in ys]
     fe = float(tol) + RELAX * scale
@@ -482,6 +572,106 @@ def fit_free(xs: Sequence[int], ys: Sequence[Fraction], tolerance: Fraction,
     if on is not None and len(on.frames) == count:
         return on
     return _exact(xs, ys, tol, low, high)
+
+
+def kernel() -> Callable[..., Any] | None:
+    """The float search compiled with numba, or ``None`` without numba (the Python
+    search runs instead).
+
+    Returns
+    -------
+    Callable or None
+        :func:`fesinc.interop.freefit_kernel.search`.
+    """
+    try:
+        from fesinc.interop.freefit_kernel import search
+    except ImportError:
+        return None
+    return search
+
+
+def _compiled(use_kernel: bool | None) -> Callable[..., Any] | None:
+    search = kernel() if use_kernel is not False else None
+    if use_kernel and search is None:
+        raise ModelError("the compiled search needs numba (pip install 'fesinc[fast]')",
+                         where="fit")
+    return search
+
+
+def _fit_compiled(search: Callable[..., Any], x: Any, yn: Any, den: int, tol: Fraction,
+                  low: Fraction, high: Fraction) -> FreeFit | None:
+    """The compiled float search's polyline (merged old sources first, then unmerged),
+    checked exactly; ``None`` when neither passes (the Python searches take over)."""
+    import numpy as np
+
+    from fesinc.interop.freefit_kernel import OK, OVERFLOW
+
+    scale = float(high - low) or 1.0
+    y = yn.astype(np.float64) / den
+    for merge_age in (MERGE_AGE, -1):
+        status, count, frames, nums, digits = search(
+            x, y, float(tol) + RELAX * scale, float(low) - RELAX * scale,
+            float(high) + RELAX * scale, DOMINATION_SLACK * scale, merge_age, MERGE_SOURCES,
+            float(tol), float(low), float(high))
+        if status == OVERFLOW:
+            return None
+        if status != OK or len(frames) != count:
+            continue
+        values = [low if d == -1 else high if d == -2 else Fraction(n, 10 ** d)
+                  for n, d in zip(nums.tolist(), digits.tolist(), strict=True)]
+        err = check_scaled(x, yn, den, frames, values, low, high)
+        if err is not None and err <= tol:
+            return FreeFit(tuple(frames.tolist()), tuple(values), err)
+    return None
+
+
+def check_scaled(x: Any, yn: Any, den: int, frames: Any, values: Sequence[Fraction],
+                 low: Fraction, high: Fraction) -> Fraction | None:
+    """:func:`check` for samples ``(x, yn / den)`` held as int64 arrays, in numpy int64
+    where the magnitudes provably fit (else in Python integers); ``None`` when a value
+    leaves ``[low, high]``.
+
+    Parameters
+    ----------
+    x, yn, den
+        The samples (strictly increasing frames, numerators, common denominator).
+    frames, values
+        The polyline's vertices; it must start and end on the first and last sample.
+    low, high
+        The range the values must stay in.
+
+    Returns
+    -------
+    Fraction or None
+        The largest ``|polyline - sample|``, exactly.
+    """
+    import numpy as np
+
+    dd = math.lcm(den, *(v.denominator for v in values))
+    vn = [v.numerator * (dd // v.denominator) for v in values]
+    lo_n, hi_n = math.ceil(low * dd), math.floor(high * dd)
+    if not all(lo_n <= v <= hi_n for v in vn):
+        return None
+    fr = np.asarray(frames, dtype=np.int64)
+    span = int(x[-1] - x[0]) + 1
+    big = max(max(map(abs, vn)), int(np.abs(yn).max()) * (dd // den))
+    if len(fr) < 2 or 3 * big * span >= 2**62:  # beyond int64: in Python integers
+        return check(x.tolist(), [Fraction(v, den) for v in yn.tolist()], fr.tolist(),
+                     values)
+    if fr[0] != x[0] or fr[-1] != x[-1]:
+        raise ModelError("the polyline must start and end on the first and last sample",
+                         where="fit")
+    v = np.asarray(vn, dtype=np.int64)
+    y = yn * (dd // den)
+    seg = np.minimum(np.searchsorted(fr, x, side="right") - 1, len(fr) - 2)
+    a, b = fr[seg], fr[seg + 1]
+    num = np.abs(v[seg] * (b - x) + v[seg + 1] * (x - a) - y * (b - a))
+    ratio = num / (b - a)
+    top = float(ratio.max())
+    if top == 0:
+        return Fraction(0)
+    near = np.flatnonzero(ratio >= top * (1 - 1e-9))  # the exact maximum is among these
+    return max(Fraction(int(num[k]), int(b[k] - a[k]) * dd) for k in near)
 
 
 def _path_frames(search: _Search, xn: int) -> list[int]:

@@ -15,18 +15,72 @@ data, and the report lists each gap so nobody mistakes it for a recording.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
-from typing import Any
+from typing import Any, overload
 
 from fesinc.errors import ModelError
 from fesinc.interop.fit import fit_polyline
-from fesinc.interop.freefit import fit_free
+from fesinc.interop.freefit import fit_free, fit_free_scaled
 from fesinc.model.animation import ControlPoint, Model, Parameter
 from fesinc.model.numbers import fraction_text, to_fraction
 
 Sample = tuple[int, Fraction]
+
+
+class ScaledRun(Sequence[Sample]):
+    """A run of samples held as numpy integers: ``(frames[k], nums[k] / den)``, exact.
+
+    What a fast reader hands the fit (no Python object per sample: a one-minute take
+    has 110 000); it reads as the tuple of ``(frame, Fraction)`` it stands for.
+    """
+
+    __slots__ = ("den", "frames", "nums")
+
+    def __init__(self, frames: Any, nums: Any, den: int) -> None:
+        self.frames, self.nums, self.den = frames, nums, den
+
+    def __len__(self) -> int:
+        return len(self.frames)
+
+    @overload
+    def __getitem__(self, k: int) -> Sample: ...
+    @overload
+    def __getitem__(self, k: slice) -> tuple[Sample, ...]: ...
+
+    def __getitem__(self, k: int | slice) -> Sample | tuple[Sample, ...]:
+        if isinstance(k, slice):
+            return tuple(self)[k]
+        return int(self.frames[k]), Fraction(int(self.nums[k]), self.den)
+
+    def __iter__(self) -> Iterator[Sample]:
+        den = self.den
+        for f, n in zip(self.frames.tolist(), self.nums.tolist(), strict=True):
+            yield f, Fraction(n, den)
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, ScaledRun | tuple):
+            return tuple(self) == tuple(other)
+        return NotImplemented
+
+    def __hash__(self) -> int:
+        return hash(tuple(self))
+
+    def __repr__(self) -> str:
+        return f"ScaledRun({len(self)} samples / {self.den})"
+
+    def extent(self) -> tuple[Fraction, Fraction]:
+        """The smallest and largest value, exactly."""
+        return (Fraction(int(self.nums.min()), self.den),
+                Fraction(int(self.nums.max()), self.den))
+
+
+def _extent(run: Sequence[Sample]) -> tuple[Fraction, Fraction]:
+    if isinstance(run, ScaledRun):
+        return run.extent()
+    values = [v for _, v in run]
+    return min(values), max(values)
 
 
 @dataclass(frozen=True, slots=True)
@@ -41,7 +95,7 @@ class Track:
     name: str
     lo: Fraction
     hi: Fraction
-    runs: tuple[tuple[Sample, ...], ...]
+    runs: tuple[Sequence[Sample], ...]
     neutral: Fraction = Fraction(0)
     fap: int | None = None
     resolution: Fraction | None = None
@@ -189,6 +243,9 @@ def _gaps(runs: Sequence[Sequence[Sample]], frames: int) -> tuple[tuple[int, int
 def fit_run(run: Sequence[Sample], err: Fraction, lo: Fraction, hi: Fraction,
             on_samples: bool = False) -> tuple[list[tuple[int, Fraction]], Fraction]:
     """One run's CPs ``(frame, value)`` and the exact largest error they reach."""
+    if isinstance(run, ScaledRun) and not on_samples:
+        free = fit_free_scaled(run.frames, run.nums, run.den, err, lo, hi)
+        return list(zip(free.frames, free.values, strict=True)), free.max_error
     xs = [f for f, _ in run]
     ys = [v for _, v in run]
     if on_samples:
@@ -216,7 +273,7 @@ def fit_track(runs: Sequence[Sequence[Sample]], err: Fraction, lo: Fraction, hi:
     return out, worst
 
 
-def _fit_all(jobs: list[tuple[tuple[tuple[Sample, ...], ...], Fraction, Fraction, Fraction]],
+def _fit_all(jobs: list[tuple[tuple[Sequence[Sample], ...], Fraction, Fraction, Fraction]],
              on_samples: bool, workers: int | None,
              progress: Callable[[int, int], None] | None) -> list[TrackFit]:
     """Fit every track, in worker processes when the recording is large."""
@@ -268,10 +325,11 @@ def to_model(recording: Recording,
     tracks: list[Track] = []
     jobs = []
     for tr in recording.tracks:
-        values = [v for _, v in tr.samples]
-        if not values:
+        extents = [_extent(run) for run in tr.runs if len(run)]
+        if not extents:
             continue
-        lo, hi = min(tr.lo, *values), max(tr.hi, *values)
+        lo = min(tr.lo, *(a for a, _ in extents))
+        hi = max(tr.hi, *(b for _, b in extents))
         params.append(Parameter(name=tr.name, lo=lo, hi=hi,
                                 neutral=min(max(tr.neutral, lo), hi),
                                 fap=tr.fap, resolution=tr.resolution))
@@ -280,15 +338,19 @@ def to_model(recording: Recording,
     fits = _fit_all(jobs, on_samples, workers, progress)
     cps: list[ControlPoint] = []
     reports: list[ParameterReport] = []
+    times: dict[int, Fraction] = {}  # tracks share their frames: one time per frame
     for tr, (_, err, lo, hi), (runs, worst) in zip(tracks, jobs, fits, strict=True):
         count = 0
         for kept in runs:
             for frame, value in kept:
+                t = times.get(frame)
+                if t is None:
+                    t = times[frame] = Fraction(frame) / fps
                 cps.append(ControlPoint(id=f"{tr.name}-{count}", parameter=tr.name,
-                                        t=Fraction(frame) / fps, v=value))
+                                        t=t, v=value))
                 count += 1
-        reports.append(ParameterReport(tr.name, tr.fap, len(tr.samples), count, err, worst,
-                                       lo, hi, _gaps(tr.runs, recording.frames)))
+        reports.append(ParameterReport(tr.name, tr.fap, sum(len(r) for r in tr.runs), count,
+                                       err, worst, lo, hi, _gaps(tr.runs, recording.frames)))
     last = max(recording.frames - 1, 1)
     model = Model(name=recording.name, duration=Fraction(last) / fps, fps=fps,
                   parameters=tuple(params), control_points=tuple(cps))
