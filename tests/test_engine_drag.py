@@ -7,17 +7,19 @@ before) closest to its previous value.
 
 from __future__ import annotations
 
+import random
 from collections.abc import Mapping
 from dataclasses import replace
 from fractions import Fraction
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from fesinc.backends import get, registrations
 from fesinc.model import Model, evaluate
 from fesinc.session import Session
-from fesinc.strategies import resolve, variable_order
+from fesinc.strategies import engine, resolve, variable_order
 from fesinc.strategies.values import clamp
 from fesinc.testing.scenes import generate_scene
 from fesinc.testing.strategies_hypothesis import small_models
@@ -102,3 +104,27 @@ def test_a_drag_on_a_scene_changes_few_and_keeps_the_order() -> None:
     assert set(result.changed) <= set(plain.changed)
     order = variable_order(session.model, session.model.strategy.order)
     assert order == variable_order(fresh(session.model), session.model.strategy.order)
+
+
+def test_drags_on_a_scene_equal_the_neighbourhood_walk(monkeypatch: pytest.MonkeyPatch) -> None:
+    """On a generated scene (every row kind, pushes along chains), the local simplex's
+    drags equal the neighbourhood walk's (the backend's domains on growing balls)."""
+    model = generate_scene(100)
+    session = Session(model, "lp")
+    frozen = model.frozen_variables
+    free = [c.id for c in model.control_points
+            if f"{c.id}.t" not in frozen and f"{c.id}.v" not in frozen]
+    rng = random.Random(3)
+    for _ in range(8):
+        cp = rng.choice(free)
+        (tlo, thi), (vlo, vhi) = session.domains[f"{cp}.t"], session.domains[f"{cp}.v"]
+        assert None not in (tlo, thi, vlo, vhi)
+        t = tlo + (thi - tlo) * F(rng.randrange(-10, 111), 100)  # type: ignore[operator]
+        v = vlo + (vhi - vlo) * F(rng.randrange(-10, 111), 100)  # type: ignore[operator]
+        before, targets = session.model, {f"{cp}.t": t, f"{cp}.v": v}
+        with monkeypatch.context() as m:
+            m.setattr(engine, "LOCAL_SIMPLEX", False)
+            expected = resolve(before, targets=targets, backend="lp",
+                               domains=session.domains, suspects=targets).model
+        session.move(cp, t=t, v=v)
+        assert session.model.assignment() == expected.assignment()

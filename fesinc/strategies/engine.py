@@ -72,6 +72,7 @@ SETTLE_SIZE = 24  # and its largest size
 PUSH_SIZE = 32  # the most variables a push may move, and rows it may mend
 INF = float("inf")
 FLOAT_MARGIN = 1e-9  # relative: far beyond a row's rounding error in doubles
+LOCAL_SIMPLEX = True  # drags on the local simplex (off: the neighbourhood walk, as tests compare)
 
 
 @dataclass(frozen=True)
@@ -748,7 +749,7 @@ class _Walk:
                 raise InconsistentError(f"the fixed and frozen values break {row.origin}",
                                         conflict=[row.origin, *pinned])
         keeps = self.choice.keeps_previous
-        if keeps and not p.violated and self.targets and \
+        if LOCAL_SIMPLEX and keeps and not p.violated and self.targets and \
                 self.backend.capabilities.kind_for(p.system) is DomainKind.EXACT:
             self._walk_tableau()
         elif self.targets or not (keeps and not p.violated):
