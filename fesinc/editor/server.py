@@ -83,6 +83,7 @@ STATIC = Path(__file__).resolve().parent / "static"
 TOKEN_HEADER = "x-fesinc-token"
 SINCE_HEADER = "x-fesinc-since"  # the version of the state the page holds (answers: deltas)
 RECOVERY_SUFFIX = ".fesinc-recovery.json"
+SMALL_BODY = 2048  # bytes: a request body this small is parsed on the event loop
 READ_ONLY = frozenset({"preview", "group_domain", "why", "group_why", "controls",
                        "constraint_forms", "preview_controls"})  # no new state
 
@@ -308,6 +309,7 @@ class Editor:
         self.offer_error: str | None = None
         self.offer_older = False
         self._why_cache: tuple[Model, Any] | None = None  # certified domains of one model
+        self._outer: Any = None  # the previews' outer bounder, fetched once (_outer_bounder)
         self.recovery = RecoveryWriter()
         self._builder = StateBuilder()
         self._sent = Sent()  # the last states sent, by version (deltas are made from them)
@@ -478,11 +480,26 @@ class Editor:
         if not requested:
             return {"preview": {}}
         solution = resolve(s.model, s.model.strategy, s.backend, targets=requested,
-                           domains=s.domains, suspects=requested)
+                           domains=s.domains, suspects=requested, bounder=self._outer_bounder())
         moved = {name.rpartition(".")[0] for name in solution.changed} | {cp}
         placed = solution.model.cp
         return {"preview": {c: [float(placed[c].t), float(placed[c].v)] for c in sorted(moved)},
                 "dragged": [fraction_text(placed[cp].t), fraction_text(placed[cp].v)]}
+
+    def _outer_bounder(self) -> Any:
+        """The engine's outer bounder (its default, by name) as one instance for every
+        preview: fetching it by name reads the configuration files each time (several ms
+        per preview in a folder with a large ``pyproject.toml``). The same backend as
+        the engine's own fetch, so a preview stays the move's re-solve."""
+        if self._outer is None:
+            from fesinc.backends import registry
+            from fesinc.strategies.engine import BOUNDER
+
+            try:
+                self._outer = registry.get(BOUNDER)
+            except (LookupError, ImportError):
+                self._outer = BOUNDER  # the engine falls back as it always does
+        return self._outer
 
     def op_add_cp(self, body: dict[str, Any]) -> dict[str, Any]:
         """``add_cp {parameter, t, v}``: add a control point; answers its id as ``selected``."""
@@ -821,6 +838,7 @@ class Editor:
         handler = self.handlers().get(op)
         if handler is None:
             return 404, {"error": f"unknown operation {op!r}"}
+        self.recovery.activity()  # the recovery file waits for a quiet moment
         read_only = op in READ_ONLY
         with self.lock:
             status: int = 200
@@ -1035,8 +1053,10 @@ def create_app(editor: Editor, *, token: str, port: int) -> Starlette:
                           f"{kind or 'untyped'}")
         try:
             raw = await _read_body(request)
-            # parsed and bounded in a worker, outside the session lock
-            body = await run_in_threadpool(parse_body, raw)
+            # parsed and bounded outside the session lock: a small body (a drag's preview)
+            # at once, a large one in a worker (one thread hop less per preview)
+            body = parse_body(raw) if len(raw) <= SMALL_BODY else \
+                await run_in_threadpool(parse_body, raw)
         except RequestError as exc:
             return refuse(exc.status, str(exc))
         since = _version(request.headers.get(SINCE_HEADER))
@@ -1111,7 +1131,10 @@ class LocalServer:
 
         self.editor = editor
         self.token = token or new_token()
-        self.socket = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        # IPPROTO_TCP named: asyncio sets TCP_NODELAY only on connections accepted from a
+        # socket that says so, and without it every answer (headers, then body) waited
+        # about 40 ms for the browser's delayed ACK (Nagle)
+        self.socket = socket.socket(socket.AF_INET, socket.SOCK_STREAM, socket.IPPROTO_TCP)
         try:
             self.socket.bind(("127.0.0.1", port))
         except OSError as exc:

@@ -173,7 +173,8 @@ class StateBuilder:
                          "value": strategy.value, "seed": strategy.seed},
             "orders": orders,
             "values": values,
-            "backends": _backends(model),
+            # what the rows need and what each backend offers: one answer per system
+            "backends": self._part("backends", (model.system,), partial(_backends, model)),
             "blocks": sorted(blocks.library()),
             "instances": self._part("instances", (model.instances,), lambda: [
                 {"name": i.name, "block": i.block, "at": float(i.at),
