@@ -4,8 +4,11 @@ Writing the whole animation out costs about 0.25 s at 1000 control points, more 
 the edit itself. The editor hands each new unsaved animation (or "saved: remove the
 file") to a :class:`RecoveryWriter`, which writes the latest one a short quiet moment
 after the last change, in its own thread; a change made meanwhile replaces the one
-waiting. :meth:`RecoveryWriter.flush` waits until what was handed over is on disk
-(the server calls it when it stops).
+waiting. Quiet means no request either (:meth:`RecoveryWriter.activity`): the write
+holds the interpreter for its whole time, so during a drag's live previews it waits
+for the drag to end (at most :attr:`~RecoveryWriter.max_wait` seconds after the change).
+:meth:`RecoveryWriter.flush` waits until what was handed over is on disk (the server
+calls it when it stops).
 """
 
 from __future__ import annotations
@@ -27,12 +30,17 @@ class RecoveryWriter:
     Parameters
     ----------
     delay
-        Seconds without a new change before the file is written (a run of quick edits
-        is written once).
+        Seconds without a new change or request before the file is written (a run of
+        quick edits is written once, after the drag's previews).
+    max_wait
+        Seconds after a change by which it is written, requests or not.
     """
 
-    def __init__(self, delay: float = 0.3) -> None:
+    def __init__(self, delay: float = 0.3, max_wait: float = 5.0) -> None:
         self.delay = delay
+        self.max_wait = max_wait
+        self._first = 0.0  # when the change waiting was first handed over
+        self._seen = 0.0  # the last request (activity)
         self.error: str | None = None  # the last write that failed, said in the page's notice
         self._cond = threading.Condition()
         self._pending: tuple[Path, Model | None] | None = None
@@ -52,6 +60,8 @@ class RecoveryWriter:
             The unsaved animation, or ``None`` to remove the file.
         """
         with self._cond:
+            if self._pending is None:
+                self._first = time.monotonic()
             self._pending = (path, model)
             self._last = time.monotonic()
             if self._thread is None:
@@ -59,6 +69,19 @@ class RecoveryWriter:
                                                 daemon=True)
                 self._thread.start()
             self._cond.notify_all()
+
+    def activity(self) -> None:
+        """Say that a request came: a write waiting waits for a quiet moment again."""
+        with self._cond:
+            self._seen = time.monotonic()
+
+    def _wait_left(self) -> float:
+        """Seconds until the change waiting is written (0: now), under the lock."""
+        now = time.monotonic()
+        if self._hurry:
+            return 0.0
+        return max(0.0, min(self.delay - (now - max(self._last, self._seen)),
+                            self.max_wait - (now - self._first)))
 
     def flush(self, timeout: float = 30.0) -> bool:
         """Write what is waiting now, and wait until it is written.
@@ -92,8 +115,8 @@ class RecoveryWriter:
             with self._cond:
                 while self._pending is None:
                     self._cond.wait()
-                while not self._hurry and (quiet := time.monotonic() - self._last) < self.delay:
-                    self._cond.wait(self.delay - quiet)
+                while (left := self._wait_left()) > 0:
+                    self._cond.wait(left)
                 assert self._pending is not None
                 (path, model), self._pending = self._pending, None
                 self._busy = True
