@@ -22,6 +22,7 @@ import { drawFace, loadAudio, syncAudio, audioTime } from "./preview.js";
 import { load3d, draw3d, weights } from "./preview3d.js";
 import { actionFor } from "./keymap.js";
 import { previews, dragBody as liveBody } from "./live.js";
+import { redrawPlan, mergePlans } from "./redraw.js";
 
 const $ = (id) => document.getElementById(id);
 const fps = () => ui.S.fps;
@@ -33,7 +34,9 @@ onAnswers({
   state(st, delta) {
     const bad = delta ? deltaMismatches(delta.changes) : mismatches(st);  // a delta: what it brought
     if (bad.length) status(`the editor sent a state this page does not understand: ${bad.slice(0, 3).join("; ")}`, "error");
+    const before = ui.cpById;
     takeState(st);
+    ui.plan = mergePlans(ui.plan, delta && !bad.length ? redrawPlan(delta.changes, before, ui.cpById) : null);
     if (!ui.view.fitted) { fit(); ui.view.fitted = true; }
     document.body.dataset.version = String(st.version);
     document.title = `${st.dirty ? "● " : ""}${st.file} — fesinc editor`;
@@ -66,7 +69,7 @@ async function edit(op, body, done, settle) {
   } else if (r.status !== 0 && r.status !== 403) {
     status(r.data.error || `failed (${r.status})`, "error");
   }
-  panels.panels(); panels.banner(); panels.whyBox(); render();
+  render(); panels.panels(); panels.banner(); panels.whyBox();  // the score first: it reads sizes
   return r;
 }
 
@@ -220,6 +223,7 @@ async function onPointerUp(ev) {
   const released = performance.now();
   const r = await edit("move", body, null, () => { ui.drag = null; });
   ui.timings.redraw.push(performance.now() - released);
+  painted(released);
   if (r.status === 200 && r.data.move) {
     const n = r.data.move.changed.length;
     status(`moved ${d.id}; the strategy re-solved ${n} other variable${n === 1 ? "" : "s"}`, "ok");
@@ -228,6 +232,12 @@ async function onPointerUp(ev) {
     if (limit) explain(limit[0], limit[1]);
   }
   panels.whyBox();
+}
+
+/** Note when the frame after a release's redraw has been drawn (style, layout and paint
+ *  included: the task after the next animation frame's). */
+function painted(released) {
+  requestAnimationFrame(() => setTimeout(() => ui.timings.painted.push(performance.now() - released)));
 }
 
 /** "Why here?": ask which constraints stop `variable` (or a group's common shift,

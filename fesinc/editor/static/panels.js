@@ -7,6 +7,7 @@ import { bound } from "./state.js";
 import { fmt } from "./score.js";
 import { helpRows, PRESETS } from "./keymap.js";
 import { ask as askServer } from "./api.js";
+import { sameKey } from "./redraw.js";
 
 const $ = (id) => document.getElementById(id);
 export const act = {};  // filled by app.js: edit, render, toggleFreeze, deleteCps, typedMove, ...
@@ -172,14 +173,19 @@ export function selectionPanel() {
   $("paste-keys").textContent = ui.clipboard.length ? `Paste ${ui.clipboard.length} at playhead` : "Paste";
 }
 
-let idPattern = null, idPatternFor = null;
+let idPattern = null, idPatternFor = null, idPatternIds = null;
 export function sentence(text) {
-  // the CP ids in a describe() sentence, highlighted (one pattern per state)
+  // the CP ids in a describe() sentence, highlighted (one pattern per set of ids: a move's
+  // state has the same ones, and the pattern of 1000 ids takes 10 ms to build)
   const frag = document.createDocumentFragment();
   if (idPatternFor !== ui.S) {
-    const ids = [...ui.cpById.keys()].sort((a, b) => b.length - a.length);
-    idPattern = ids.length ? new RegExp(`(?<![\\w-])(${ids.map((x) => x.replace(/[-.]/g, "\\$&")).join("|")})(?![\\w-])`, "g") : null;
     idPatternFor = ui.S;
+    const ids = [...ui.cpById.keys()], key = ids.join("\n");
+    if (key !== idPatternIds) {
+      idPatternIds = key;
+      ids.sort((a, b) => b.length - a.length);
+      idPattern = ids.length ? new RegExp(`(?<![\\w-])(${ids.map((x) => x.replace(/[-.]/g, "\\$&")).join("|")})(?![\\w-])`, "g") : null;
+    }
   }
   let last = 0;
   if (idPattern) for (const m of text.matchAll(idPattern)) {
@@ -191,11 +197,17 @@ export function sentence(text) {
   return frag;
 }
 
+/** The constraints' list, drawn again only when what it shows changed (a move's delta
+ *  leaves the constraints as they were: the same list). */
+let listed = null;
 export function constraintList() {
   const ul = $("constraints");
-  ul.textContent = "";
   const sel = ui.selected;
   const only = $("only-selected").checked && sel;
+  const key = [ui.S.constraints, sel, only, ui.conflict, ui.selectedConstraint, ui.editing];
+  if (sameKey(listed, key)) return;
+  listed = key;
+  ul.textContent = "";
   const conflictIds = new Set(ui.conflict ? ui.conflict.ids : []);
   const list = ui.S.constraints.filter((c) => !only || c.cps.includes(sel));
   $("constraint-count").textContent = `(${list.length}${only ? ` of ${ui.S.constraints.length}` : ""})`;
@@ -250,8 +262,12 @@ function saveInterval(c, row) {
   act.edit("modify_constraint", { id: c.id, constraint: obj }, `changed ${c.id}`).then(panels);
 }
 
+let instancesShown = null;
 export function instances() {
   const ul = $("instances");
+  const key = [ui.S.instances, [...shownControls].join("\n")];  // open controls follow every state
+  if (!shownControls.size && sameKey(instancesShown, key)) return;
+  instancesShown = key;
   ul.textContent = "";
   for (const i of ui.S.instances) {
     const li = document.createElement("li");
@@ -347,6 +363,7 @@ let slotType = null;
 
 export function slots(force) {
   const type = $("add-type").value;
+  pointList();
   if (!force && slotType === type) { markNextSlot(); return; }
   slotType = type;
   const box = $("add-slots");
@@ -379,11 +396,18 @@ export function slots(force) {
   if (type === "linear") {
     box.insertAdjacentHTML("beforeend", `<label>terms <input data-extra="terms" size="28" placeholder="ly1.t - ly0.t + 0.5*ly2.v"></label>`);
   }
+  markNextSlot();
+}
+/** The points' ids the slots offer, rebuilt when they changed. */
+let listedIds = null;
+function pointList() {
+  const ids = [...ui.cpById.keys()].join("\n");
+  if (ids === listedIds) return;
+  listedIds = ids;
   let list = $("cp-ids");
   if (!list) { list = document.createElement("datalist"); list.id = "cp-ids"; document.body.appendChild(list); }
   list.textContent = "";
   for (const id of ui.cpById.keys()) { const o = document.createElement("option"); o.value = id; list.appendChild(o); }
-  markNextSlot();
 }
 function markNextSlot() {
   const inputs = [...document.querySelectorAll("#add-slots input[data-slot]")];
@@ -471,8 +495,10 @@ export async function refreshForms() {
   formsVersion = version;
   const answer = await askServer("constraint_forms", {});
   if (!answer || formsVersion !== version) return;
+  const sameTypes = forms && JSON.stringify(forms.user_types) === JSON.stringify(answer.user_types);
   forms = answer;
-  userTypeOptions(); requirementList();
+  if (!sameTypes) userTypeOptions();  // (it rebuilds the form's slots and the points' list)
+  requirementList();
 }
 
 function userTypeOptions() {

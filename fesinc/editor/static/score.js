@@ -6,6 +6,7 @@ import { ui } from "./ui.js";
 import { bound } from "./state.js";
 import { valueAt, tickStep, valueTicks } from "./timing.js";
 import { draggedAt } from "./live.js";
+import { sameKey } from "./redraw.js";
 
 const NS = "http://www.w3.org/2000/svg";
 export const LABEL_W = 150, RULER_H = 34, WAVE_H = 34, PAD = 12, RIGHT = 16;
@@ -166,6 +167,10 @@ function drawRuler() {
 }
 
 // ---------------------------------------------------------------- the lanes
+/** Draw the score. With `ui.plan` (the lanes the states since the last drawing changed,
+ *  redraw.js) and nothing else changed since the last whole drawing (its view key), only
+ *  those lanes, the lanes a drag moved, the links and the blocks' spans are drawn again,
+ *  in place; else all of it. */
 export function render() {
   const S = ui.S;
   if (!S) return;
@@ -173,6 +178,13 @@ export function render() {
   const svg = $("score");
   // every size read before anything is drawn: a read after a change forces a layout
   const box = $("score-scroll"), scrolled = [box.scrollTop, box.clientHeight || 700];
+  const plan = ui.plan;
+  ui.plan = undefined;
+  if (plan && $("plot") && sameKey(drawn, viewKey(svg.clientWidth || 900, scrolled))) {
+    redrawLanes(new Set([...plan, ...touched]));
+    ui.lastRender = performance.now() - started;
+    return;
+  }
   ui.width = svg.clientWidth || 900;
   shown = visibleParams();
   laneIdx = new Map(shown.map((p, i) => [p.name, i]));
@@ -207,86 +219,13 @@ export function render() {
   el("rect", { x: tx(S.duration), y: 0, width: Math.max(0, tx(ui.view.t1) - tx(S.duration) + RIGHT), height, fill: "rgba(0,0,0,0.28)" }, plot);
   el("rect", { x: LABEL_W, y: 0, width: Math.max(0, tx(0) - LABEL_W), height, fill: "rgba(0,0,0,0.28)" }, plot);
 
-  for (const inst of S.instances) {
-    const ts = inst.cps.map((id) => ui.cpById.get(id)).filter(Boolean).map((c) => c.t);
-    if (!ts.length) continue;
-    const x0 = tx(Math.min(...ts)), x1 = tx(Math.max(...ts));
-    el("rect", { class: "block-span", x: x0 - 4, y: 0, width: x1 - x0 + 8, height: height - 8, rx: 4, "data-instance": inst.name }, plot);
-    el("text", { class: "block-name", x: x0 - 2, y: 11 }, plot).textContent = `${inst.name} (${inst.block})`;
-  }
-
-  const related = relatedCps();
-  const allDomains = $("all-domains").checked;
-  const light = (ui.drag && ui.drag.moved && S.cps.length > 200) || (ui.group && ui.group.moved);
-  const conflictCps = new Set(ui.conflict ? [...ui.conflict.cps, ...ui.conflict.attempt] : []);
-  const whyCps = new Set(ui.why && ui.why.items ? ui.why.items.flatMap((w) => w.cps) : []);
-
-  for (const p of shown) {
-    if (!inView(p.name)) continue;
-    const color = colorOf(p.name);
-    const g = el("g", { "data-param": p.name }, plot);
-    el("line", { class: "neutral", x1: LABEL_W, x2: width, y1: vy(p.name, p.neutral), y2: vy(p.name, p.neutral) }, g);
-    const pts = lanePoints(p.name);
-    if (pts.length) {
-      const y0 = vy(p.name, pts[0].v), yl = vy(p.name, pts[pts.length - 1].v);
-      el("path", { class: "curve-ext", stroke: color,
-        d: `M${tx(0)},${y0}H${tx(pts[0].t)}M${tx(pts[pts.length - 1].t)},${yl}H${tx(S.duration)}` }, g);
-      el("polyline", { class: "curve", stroke: color, "data-curve": p.name,
-        points: pts.map((c) => `${tx(c.t)},${vy(p.name, c.v)}`).join(" ") }, g);
-    }
-    // domain bars (the paper's Figure 4): time domain across, value domain up and down
-    const grouped = ui.group && ui.group.moved;
-    for (const c of [...pts].sort((a, b) => (a.id === ui.selected) - (b.id === ui.selected))) {
-      const isSel = c.id === ui.selected && !grouped;
-      if ((!allDomains || light) && !isSel) continue;
-      const bt = bound(S, `${c.id}.t`), bv = bound(S, `${c.id}.v`);
-      const x = tx(c.t), y = vy(p.name, c.v), cls = `dom${isSel ? " sel" : ""}`;
-      const w = isSel ? 7 : 5;
-      if (bt.lo !== null && bt.hi !== null) {
-        el("rect", { class: cls, "data-dom": `${c.id}.t`, x: tx(bt.lo), y: y - w / 2,
-          width: Math.max(1.5, tx(bt.hi) - tx(bt.lo)), height: w, rx: w / 2 }, g);
-        if (isSel) for (const e of [bt.lo, bt.hi]) el("line", { class: "dom-cap", x1: tx(e), x2: tx(e), y1: y - 8, y2: y + 8 }, g);
-      }
-      if (bv.lo !== null && bv.hi !== null) {
-        el("rect", { class: cls, "data-dom": `${c.id}.v`, x: x - w / 2, y: vy(p.name, bv.hi),
-          width: w, height: Math.max(1.5, vy(p.name, bv.lo) - vy(p.name, bv.hi)), ry: w / 2 }, g);
-        if (isSel) for (const e of [bv.lo, bv.hi]) el("line", { class: "dom-cap", x1: x - 8, x2: x + 8, y1: vy(p.name, e), y2: vy(p.name, e) }, g);
-      }
-    }
-  }
-
-  drawLinks(plot);
+  drawBlocks(el("g", { id: "blocks" }, plot));
+  const look = looks();
+  laneEls = new Map();
+  for (const p of shown) if (inView(p.name)) laneEls.set(p.name, [plot.appendChild(drawLane(p, look)), null]);
+  drawLinks(el("g", { id: "links" }, plot));
   if (ui.group && ui.group.moved && ui.group.domains[ui.group.axis]) drawGroupDomain(plot);
-
-  for (const p of shown) {
-    if (!inView(p.name)) continue;
-    const color = colorOf(p.name), locked = ui.locked.has(p.name);
-    for (const c of lanePoints(p.name)) {
-      const x = tx(c.t), y = vy(p.name, c.v);
-      if (conflictCps.has(c.id)) el("circle", { class: "halo", cx: x, cy: y, r: 11 }, plot);
-      if (whyCps.has(c.id)) el("circle", { class: "halo why", cx: x, cy: y, r: 11, "data-why": c.id }, plot);
-      let cls = "cp";
-      if (c.frozen_t && c.frozen_v) cls += " frozen";
-      if (c.id === ui.selected) cls += " selected";
-      else if (ui.selection.has(c.id)) cls += " in-selection";
-      else if (conflictCps.has(c.id)) cls += " conflict";
-      else if (related.has(c.id)) cls += " related";
-      if (locked) cls += " locked";
-      if (ui.drag && ui.drag.id === c.id) cls += " dragging";
-      if (c.previewed) cls += " previewed";
-      const attrs = { class: cls, "data-cp": c.id, id: `cp-${c.id}`, stroke: color, fill: "#15171a" };
-      let shape;
-      if (c.frozen_t && c.frozen_v) {
-        shape = el("rect", { ...attrs, x: x - 6, y: y - 6, width: 12, height: 12, rx: 2 }, plot);
-      } else {
-        shape = el("circle", { ...attrs, cx: x, cy: y, r: 6 }, plot);
-        if (c.frozen_t) el("line", { class: "lock", x1: x, x2: x, y1: y - 10, y2: y + 10 }, plot);
-        if (c.frozen_v) el("line", { class: "lock", x1: x - 10, x2: x + 10, y1: y, y2: y }, plot);
-      }
-      el("title", {}, shape).textContent = `${c.id}  t=${c.t_text} s  v=${c.v_text}` +
-        (c.frozen_t || c.frozen_v ? `  (frozen ${c.frozen_t && c.frozen_v ? "point" : c.frozen_t ? "time" : "value"})` : "");
-    }
-  }
+  for (const [name, els] of laneEls) els[1] = plot.appendChild(drawPoints(param(name), look));
 
   if (ui.drag && ui.drag.moved) drawDragTip(plot);
   if (ui.group && ui.group.moved) drawGroupTip(plot);
@@ -297,13 +236,14 @@ export function render() {
   }
 
   // labels column (drawn last so that it covers panned content): name, value, ticks, S/H/L
+  valueEls = new Map();
   el("rect", { class: "label-bg", x: 0, y: 0, width: LABEL_W, height }, svg);
   shown.forEach((p, i) => {
     if (!inView(p.name)) return;
     const y = laneTop(i);
     el("rect", { x: 0, y, width: 4, height: laneH, fill: colorOf(p.name) }, svg);
     el("text", { class: "lane-label", x: 12, y: y + 18 }, svg).textContent = p.name;
-    el("text", { class: "lane-value", x: 12, y: y + 34, "data-value": p.name }, svg);
+    valueEls.set(p.name, el("text", { class: "lane-value", x: 12, y: y + 34, "data-value": p.name }, svg));
     const [lo, hi] = vrange(p.name);
     for (const v of valueTicks(lo, hi, Math.max(2, Math.floor(laneH / 30)))) {
       const yy = vy(p.name, v);
@@ -330,7 +270,134 @@ export function render() {
   const ph = el("g", { id: "playhead-g" }, svg);
   el("line", { class: "playhead", id: "playhead", y1: 0, y2: height }, ph);
   updatePlayhead();
+  drawn = viewKey(width, scrolled);
+  touched.clear();
+  const d = ui.drag;  // drawn where the drag has them: drawn again when it ends
+  if (d && d.moved) for (const id of [d.id, ...Object.keys(d.preview || {})]) if (ui.cpById.has(id)) touched.add(ui.cpById.get(id).parameter);
   ui.lastRender = performance.now() - started;
+}
+
+/** What a whole drawing of the lanes draws from besides the points and their domains (the
+ *  view, the lanes shown, the selection, what is highlighted, the state's other parts):
+ *  numbers and strings, and objects compared by identity (a delta shares what it leaves). */
+function viewKey(width, [top, seen]) {
+  const S = ui.S, sel = ui.why;
+  return [width, top, seen, ui.view.t0, ui.view.t1, visibleParams().map((p) => p.name).join("\n"),
+    ui.selected, [...ui.selection].join("\n"), ui.selectedConstraint, ui.hoverConstraint,
+    $("all-domains").checked, ui.normalize, JSON.stringify([...ui.zoom]), [...ui.locked].join("\n"),
+    String(ui.range), ui.peaks, !!(ui.group && ui.group.moved), ui.box, ui.controlPreview,
+    ui.conflict, sel, sel && sel.items, S.constraints, S.instances, S.parameters, S.duration, S.fps];
+}
+
+/** Redraw `lanes` in place (their curves, bars and points: the groups a whole drawing
+ *  made, replaced), the links and the blocks' spans; the drag's tip goes. */
+let drawn = null, laneEls = new Map(), valueEls = new Map();
+const touched = new Set();  // lanes a drag redrew since the last drawing
+function redrawLanes(lanes) {
+  const look = looks();
+  for (const name of lanes) {
+    const els = laneEls.get(name);
+    if (!els) continue;  // out of view
+    const p = param(name), lane = drawLane(p, look), pts = drawPoints(p, look);
+    els[0].replaceWith(lane); els[1].replaceWith(pts);
+    laneEls.set(name, [lane, pts]);
+  }
+  touched.clear();
+  const links = $("links"), blocks = $("blocks");
+  links.textContent = ""; drawLinks(links);
+  blocks.textContent = ""; drawBlocks(blocks);
+  const tipG = $("drag-tip-g");
+  if (tipG) tipG.remove();
+  updatePlayhead(lanes);
+}
+
+/** What every lane's drawing looks up once per redraw: the points linked to the selection,
+ *  the conflict's and the "why here?" answer's, and whether all domains are drawn. */
+function looks() {
+  return {
+    related: relatedCps(), allDomains: $("all-domains").checked, grouped: !!(ui.group && ui.group.moved),
+    conflictCps: new Set(ui.conflict ? [...ui.conflict.cps, ...ui.conflict.attempt] : []),
+    whyCps: new Set(ui.why && ui.why.items ? ui.why.items.flatMap((w) => w.cps) : []),
+  };
+}
+
+/** A lane's curve and domain bars (the paper's Figure 4: the time domain across, the
+ *  value domain up and down), in a group of their own. */
+function drawLane(p, look) {
+  const S = ui.S, color = colorOf(p.name), width = ui.width;
+  const g = el("g", { "data-param": p.name });
+  el("line", { class: "neutral", x1: LABEL_W, x2: width, y1: vy(p.name, p.neutral), y2: vy(p.name, p.neutral) }, g);
+  const pts = lanePoints(p.name);
+  if (pts.length) {
+    const y0 = vy(p.name, pts[0].v), yl = vy(p.name, pts[pts.length - 1].v);
+    el("path", { class: "curve-ext", stroke: color,
+      d: `M${tx(0)},${y0}H${tx(pts[0].t)}M${tx(pts[pts.length - 1].t)},${yl}H${tx(S.duration)}` }, g);
+    el("polyline", { class: "curve", stroke: color, "data-curve": p.name,
+      points: pts.map((c) => `${tx(c.t)},${vy(p.name, c.v)}`).join(" ") }, g);
+  }
+  for (const c of [...pts].sort((a, b) => (a.id === ui.selected) - (b.id === ui.selected))) {
+    const isSel = c.id === ui.selected && !look.grouped;
+    if ((!look.allDomains || look.grouped) && !isSel) continue;
+    const bt = bound(S, `${c.id}.t`), bv = bound(S, `${c.id}.v`);
+    const x = tx(c.t), y = vy(p.name, c.v), cls = `dom${isSel ? " sel" : ""}`;
+    const w = isSel ? 7 : 5;
+    if (bt.lo !== null && bt.hi !== null) {
+      el("rect", { class: cls, "data-dom": `${c.id}.t`, x: tx(bt.lo), y: y - w / 2,
+        width: Math.max(1.5, tx(bt.hi) - tx(bt.lo)), height: w, rx: w / 2 }, g);
+      if (isSel) for (const e of [bt.lo, bt.hi]) el("line", { class: "dom-cap", x1: tx(e), x2: tx(e), y1: y - 8, y2: y + 8 }, g);
+    }
+    if (bv.lo !== null && bv.hi !== null) {
+      el("rect", { class: cls, "data-dom": `${c.id}.v`, x: x - w / 2, y: vy(p.name, bv.hi),
+        width: w, height: Math.max(1.5, vy(p.name, bv.lo) - vy(p.name, bv.hi)), ry: w / 2 }, g);
+      if (isSel) for (const e of [bv.lo, bv.hi]) el("line", { class: "dom-cap", x1: x - 8, x2: x + 8, y1: vy(p.name, e), y2: vy(p.name, e) }, g);
+    }
+  }
+  return g;
+}
+
+/** A lane's points (with their halos and freeze marks), in a group of their own above
+ *  every lane's curves and the links. */
+function drawPoints(p, look) {
+  const color = colorOf(p.name), locked = ui.locked.has(p.name);
+  const g = el("g", { "data-points": p.name });
+  for (const c of lanePoints(p.name)) {
+    const x = tx(c.t), y = vy(p.name, c.v);
+    if (look.conflictCps.has(c.id)) el("circle", { class: "halo", cx: x, cy: y, r: 11 }, g);
+    if (look.whyCps.has(c.id)) el("circle", { class: "halo why", cx: x, cy: y, r: 11, "data-why": c.id }, g);
+    let cls = "cp";
+    if (c.frozen_t && c.frozen_v) cls += " frozen";
+    if (c.id === ui.selected) cls += " selected";
+    else if (ui.selection.has(c.id)) cls += " in-selection";
+    else if (look.conflictCps.has(c.id)) cls += " conflict";
+    else if (look.related.has(c.id)) cls += " related";
+    if (locked) cls += " locked";
+    if (ui.drag && ui.drag.id === c.id) cls += " dragging";
+    if (c.previewed) cls += " previewed";
+    const attrs = { class: cls, "data-cp": c.id, id: `cp-${c.id}`, stroke: color, fill: "#15171a" };
+    let shape;
+    if (c.frozen_t && c.frozen_v) {
+      shape = el("rect", { ...attrs, x: x - 6, y: y - 6, width: 12, height: 12, rx: 2 }, g);
+    } else {
+      shape = el("circle", { ...attrs, cx: x, cy: y, r: 6 }, g);
+      if (c.frozen_t) el("line", { class: "lock", x1: x, x2: x, y1: y - 10, y2: y + 10 }, g);
+      if (c.frozen_v) el("line", { class: "lock", x1: x - 10, x2: x + 10, y1: y, y2: y }, g);
+    }
+    el("title", {}, shape).textContent = `${c.id}  t=${c.t_text} s  v=${c.v_text}` +
+      (c.frozen_t || c.frozen_v ? `  (frozen ${c.frozen_t && c.frozen_v ? "point" : c.frozen_t ? "time" : "value"})` : "");
+  }
+  return g;
+}
+
+/** The block instances' spans (from their points' times). */
+function drawBlocks(g) {
+  const height = shown.length * ui.laneH + 8;
+  for (const inst of ui.S.instances) {
+    const ts = inst.cps.map((id) => ui.cpById.get(id)).filter(Boolean).map((c) => c.t);
+    if (!ts.length) continue;
+    const x0 = tx(Math.min(...ts)), x1 = tx(Math.max(...ts));
+    el("rect", { class: "block-span", x: x0 - 4, y: 0, width: x1 - x0 + 8, height: height - 8, rx: 4, "data-instance": inst.name }, g);
+    el("text", { class: "block-name", x: x0 - 2, y: 11 }, g).textContent = `${inst.name} (${inst.block})`;
+  }
 }
 
 /** Redraw a point's drag: on a big scene (more than CULL points), after the drag's first
@@ -340,38 +407,51 @@ export function render() {
 let dragDrawn = null, dragLanes = new Set();
 export function redrawDrag() {
   const d = ui.drag, S = ui.S;
-  if (!S || S.cps.length <= CULL || !d || !d.moved || dragDrawn !== d || !$("plot")) {
-    render();
-    dragDrawn = d && d.moved ? d : null; dragLanes = new Set();
-    return;
+  if (!S || S.cps.length <= CULL || !d || !d.moved || !$("plot")) { render(); return; }
+  if (dragDrawn !== d) {  // the drag's first move: drawn whole unless what is drawn is current
+    const box = $("score-scroll");
+    if (!sameKey(drawn, viewKey($("score").clientWidth || 900, [box.scrollTop, box.clientHeight || 700]))) render();
+    dragDrawn = d; dragLanes = new Set();
+    for (const e of $("plot").querySelectorAll(".dom-cap, path.link, #drag-tip-g")) e.remove();
   }
   const c0 = ui.cpById.get(d.id), lanes = new Set([c0.parameter, ...dragLanes]);
   for (const id of Object.keys(d.preview || {})) if (ui.cpById.has(id)) lanes.add(ui.cpById.get(id).parameter);
+  for (const name of lanes) touched.add(name);
+  const sel = ui.selected && ui.cpById.get(ui.selected);
+  if (sel) touched.add(sel.parameter);  // its bar ends go
   for (const name of lanes) {
-    const g = document.querySelector(`#plot g[data-param="${CSS.escape(name)}"]`);
-    const pts = lanePoints(name);
-    if (!g || !pts.length) continue;  // a lane out of view
+    const els = laneEls.get(name), pts = lanePoints(name);
+    if (!els || !pts.length) continue;  // a lane out of view
     const first = pts[0], last = pts[pts.length - 1];
-    g.querySelector("polyline.curve").setAttribute("points", pts.map((c) => `${tx(c.t)},${vy(name, c.v)}`).join(" "));
-    g.querySelector("path.curve-ext").setAttribute("d",
+    set(els[0].querySelector("polyline.curve"), "points", pts.map((c) => `${tx(c.t)},${vy(name, c.v)}`).join(" "));
+    set(els[0].querySelector("path.curve-ext"), "d",
       `M${tx(0)},${vy(name, first.v)}H${tx(first.t)}M${tx(last.t)},${vy(name, last.v)}H${tx(S.duration)}`);
     for (const c of pts) {
       const e = document.getElementById(`cp-${c.id}`);
       if (!e) continue;
-      const x = tx(c.t), y = vy(name, c.v);
-      if (e.tagName === "rect") { e.setAttribute("x", x - 6); e.setAttribute("y", y - 6); } else { e.setAttribute("cx", x); e.setAttribute("cy", y); }
+      const x = tx(c.t), y = vy(name, c.v), rect = e.tagName === "rect";
+      set(e, rect ? "x" : "cx", rect ? x - 6 : x); set(e, rect ? "y" : "cy", rect ? y - 6 : y);
       e.classList.toggle("previewed", !!c.previewed);
+      e.classList.toggle("dragging", c.id === d.id);
     }
   }
   const at = draggedAt(d, c0), x = tx(at.t), y = vy(c0.parameter, at.v);
   const bt = document.querySelector(`[data-dom="${CSS.escape(d.id)}.t"]`), bv = document.querySelector(`[data-dom="${CSS.escape(d.id)}.v"]`);
-  if (bt) bt.setAttribute("y", y - +bt.getAttribute("height") / 2);
-  if (bv) bv.setAttribute("x", x - +bv.getAttribute("width") / 2);
-  for (const e of document.querySelectorAll("#plot .dom-cap, #plot path.link, #drag-tip-g")) e.remove();
+  if (bt) set(bt, "y", y - +bt.getAttribute("height") / 2);
+  if (bv) set(bv, "x", x - +bv.getAttribute("width") / 2);
+  const tipG = $("drag-tip-g");  // (by id: a whole redraw meanwhile drew its own)
+  if (tipG) tipG.remove();
   drawDragTip($("plot"));
   dragLanes = new Set([...lanes].filter((name) => name === c0.parameter ||
     Object.keys(d.preview || {}).some((id) => ui.cpById.has(id) && ui.cpById.get(id).parameter === name)));
-  updatePlayhead();
+  updatePlayhead(lanes);
+}
+
+/** Set an attribute unless it already has that value (a write restyles and relayouts the
+ *  element even when nothing changes). */
+function set(e, name, value) {
+  const text = String(value);
+  if (e.getAttribute(name) !== text) e.setAttribute(name, text);
 }
 
 /** Which lanes to draw: on a big scene (more than CULL points) only those in the scrolled
@@ -465,8 +545,15 @@ function drawLinks(g) {
   }
 }
 
-export function updatePlayhead() {
+/** Draw the playhead where it is and the lanes' values there (with `lanes`, a Set of
+ *  names: only those lanes' values, the playhead being where it was drawn). */
+export function updatePlayhead(lanes = null) {
   if (!ui.S) return;
+  if (lanes) {
+    for (const name of lanes) if (valueEls.has(name)) valueEls.get(name).textContent = `= ${fmt(curveValue(name, ui.playhead))}`;
+    hooks.playhead();
+    return;
+  }
   const x = tx(ui.playhead);
   const line = $("playhead"), head = $("playhead-head");
   const visible = x >= LABEL_W && x <= ui.width;
@@ -480,9 +567,6 @@ export function updatePlayhead() {
   }
   $("time-readout").textContent = `${ui.playhead.toFixed(2)} s · f${Math.round(ui.playhead * ui.S.fps)}`;
   $("scrub").value = String(Math.round((ui.playhead / ui.S.duration) * 1000));
-  for (const p of shown) {
-    const node = document.querySelector(`[data-value="${CSS.escape(p.name)}"]`);
-    if (node) node.textContent = `= ${fmt(curveValue(p.name, ui.playhead))}`;
-  }
+  for (const [name, node] of valueEls) node.textContent = `= ${fmt(curveValue(name, ui.playhead))}`;
   hooks.playhead();
 }

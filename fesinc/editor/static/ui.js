@@ -25,7 +25,10 @@ export const ui = {
   keymap: "default",
   character: null,                           // the preview face's character (null: the first)
   lastDown: null,                            // {time, x, y} of the last background press (double-click)
-  timings: { feedback: [], redraw: [], preview: [] },  // page-side ms: pointer move -> drawn, release -> redrawn, preview round trips
+  plan: undefined,                           // the lanes the states since the last drawing changed (redraw.js)
+  // page-side ms: pointer move -> drawn, release -> redrawn (its DOM written; painted: the
+  // frame after it drawn), preview round trips
+  timings: { feedback: [], redraw: [], painted: [], preview: [] },
 };
 
 /** Take a new state from the server and rebuild the indexes; drop what no longer exists. */
