@@ -263,3 +263,36 @@ def test_the_node_fixture_is_a_sequence_of_the_server_s_deltas() -> None:
 
 if __name__ == "__main__":
     write_fixture()
+
+
+def test_why_here_reads_the_sessions_certificates_after_edits(monkeypatch: pytest.MonkeyPatch,
+                                                              tmp_path: Path) -> None:
+    """"Why here?" answers from the session's own certified domains, carried over its
+    edits (no from-scratch computation under the lock, which took seconds at 1000 points):
+    after moves, every finite end is explained by rows of the model, each end's proof the
+    one its certificate holds."""
+    path = tmp_path / "smile.json"
+    shutil.copy(EXAMPLES / "smile.json", path)
+    editor = Editor.open(path)
+    moves = [(op, body) for op, body in edits(editor.session) if op == "move"][:3]
+    assert moves
+    for op, body in moves:
+        assert editor.run(op, body)[0] == 200
+    import fesinc.editor.server as server
+
+    def refuse(*args: Any, **kwargs: Any) -> Any:
+        raise AssertionError("domains computed again for a why")
+
+    monkeypatch.setattr(server, "fesinc_domains", refuse)
+    model, own = editor.session.model, editor.session.domains
+    origins = {r.origin for r in model.system.rows}
+    asked = 0
+    for var, (lo, hi) in own.bounds.items():
+        for end, at in (("lo", lo), ("hi", hi)):
+            status, out = editor.run("why", {"variable": var, "end": end})
+            assert status == 200, out
+            got = [w["origin"] for w in out["why"]]
+            assert got == list(own.why(var, "lo" if end == "lo" else "hi"))
+            assert set(got) <= origins and (at is None or got), (var, end, got)
+            asked += 1
+    assert asked >= 20

@@ -641,11 +641,20 @@ class Editor:
         model = self.session.model
         if var not in model.system.index:
             raise FesincError(f"no variable {var!r}")
-        if self._why_cache is None or self._why_cache[0] is not model:
-            self._why_cache = (model, fesinc_domains(model, "lp", certify=True))
-        origins = self._why_cache[1].why(var, end)
+        origins = self._proofs(model).why(var, end)
         return {"why": [{"origin": o, "text": describe_origin(model, o),
                          "cps": list(cps_of_origin(o, model))} for o in origins]}
+
+    def _proofs(self, model: Model) -> Any:
+        """Certified ``lp`` domains of ``model``: the session's own when they are (they are
+        carried over its edits, checked), else computed once per model (seconds at 1000
+        points, under the session's lock: the previews would wait)."""
+        own = self.session.domains
+        if own.backend == "lp" and own.certificates is not None:
+            return own
+        if self._why_cache is None or self._why_cache[0] is not model:
+            self._why_cache = (model, fesinc_domains(model, "lp", certify=True))
+        return self._why_cache[1]
 
     def op_controls(self, body: dict[str, Any]) -> dict[str, Any]:
         """``controls {instance?}``: every instance's controls (read only): value, declared
