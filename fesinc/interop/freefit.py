@@ -604,15 +604,18 @@ def _fit_compiled(search: Callable[..., Any], x: Any, yn: Any, den: int, tol: Fr
     checked exactly; ``None`` when neither passes (the Python searches take over)."""
     import numpy as np
 
-    from fesinc.interop.freefit_kernel import OK, OVERFLOW
+    from fesinc.interop.freefit_kernel import GROW, OK, OVERFLOW
 
     scale = float(high - low) or 1.0
     y = yn.astype(np.float64) / den
     for merge_age in (MERGE_AGE, -1):
-        status, count, frames, nums, digits = search(
-            x, y, float(tol) + RELAX * scale, float(low) - RELAX * scale,
-            float(high) + RELAX * scale, DOMINATION_SLACK * scale, merge_age, MERGE_SOURCES,
-            float(tol), float(low), float(high))
+        status, cap = GROW, 1
+        while status == GROW:  # its arrays were too small: larger ones
+            status, count, frames, nums, digits = search(
+                x, y, float(tol) + RELAX * scale, float(low) - RELAX * scale,
+                float(high) + RELAX * scale, DOMINATION_SLACK * scale, merge_age,
+                MERGE_SOURCES, float(tol), float(low), float(high), cap)
+            cap *= 4
         if status == OVERFLOW:
             return None
         if status != OK or len(frames) != count:

@@ -24,7 +24,7 @@ from numba import njit
 #: Vertices a source's polygon may have (each cut adds at most one).
 CAP = 256
 #: Status codes of :func:`search`.
-OK, WALK_FAILED, OVERFLOW = 0, 1, 2
+OK, WALK_FAILED, OVERFLOW, GROW = 0, 1, 2, 3
 #: Decimal digits a vertex value may have (shortest decimal in the middle half).
 DIGITS = 12
 
@@ -36,62 +36,91 @@ S_A, S_TAG, S_ALIVE, S_BORN, S_HEAD, S_TAIL, S_CNT, S_SLOT = range(8)
 _F = np.float64
 
 
-@njit(cache=True)
-def _grow(arr: Any, need: int) -> Any:  # pragma: no cover - compiled
-    if need <= arr.shape[0]:
-        return arr
-    out = np.empty(max(need, 2 * arr.shape[0]), arr.dtype)
-    out[:arr.shape[0]] = arr
-    return out
-
-
-@njit(cache=True)
-def _grow2(arr: Any, need: int) -> Any:  # pragma: no cover - compiled
-    if need <= arr.shape[0]:
-        return arr
-    out = np.empty((max(need, 2 * arr.shape[0]), arr.shape[1]), arr.dtype)
-    out[:arr.shape[0]] = arr
-    return out
+@njit(cache=True, inline="always")
+def _extreme(pu: Any, ps: Any, slot: int, n: int, d: float, i: int,
+             sign: float) -> int:  # pragma: no cover - compiled
+    """The vertex of polygon ``slot`` maximising ``sign * (u + s d)``, climbing from
+    vertex ``i``: a linear function on a convex polygon has no other local maximum, and
+    the extreme moves little from one frame to the next, so the climb is short."""
+    if i >= n:
+        i = 0
+    fi = sign * (pu[slot, i] + ps[slot, i] * d)
+    while True:
+        j = i + 1 if i + 1 < n else 0
+        fj = sign * (pu[slot, j] + ps[slot, j] * d)
+        if fj > fi:
+            i, fi = j, fj
+            continue
+        j = i - 1 if i > 0 else n - 1
+        fj = sign * (pu[slot, j] + ps[slot, j] * d)
+        if fj > fi:
+            i, fi = j, fj
+            continue
+        return i
 
 
 @njit(cache=True, inline="always")
-def _clip(pu: Any, ps: Any, slot: int, n: int, d: float, c: float, upper: bool,
-          vals: Any, ou: Any, os_: Any) -> int:  # pragma: no cover - compiled
-    """Cut the polygon ``pu[slot, :n], ps[slot, :n]`` by ``u + s d <= c`` (``upper``) or
-    ``>= c`` in place (as :func:`fesinc.interop.freefit._clip`); the new vertex count,
-    -1 when it would outgrow :data:`CAP`."""
+def _clip(pu: Any, ps: Any, hint: Any, slot: int, n: int, d: float, c: float,
+          upper: bool, ou: Any, os_: Any) -> int:  # pragma: no cover - compiled
+    """Cut polygon ``slot`` by ``u + s d <= c`` (``upper``) or ``>= c`` in place (the
+    point set of :func:`fesinc.interop.freefit._clip`): the vertices cut off are the
+    chain around the extreme beyond the cut (``hint[slot]``: the vertices of least and
+    greatest ``u + s d``, kept up to date), replaced by the two crossing points. The new
+    vertex count, -1 when it would outgrow :data:`CAP`."""
     if n == 0:
         return 0
-    worst = -np.inf
-    for i in range(n):
-        v = pu[slot, i] + ps[slot, i] * d - c if upper else c - pu[slot, i] - ps[slot, i] * d
-        vals[i] = v
-        if v > worst:
-            worst = v
-    if worst <= 0:
+    sign = 1.0 if upper else -1.0
+    side = 1 if upper else 0
+    top = _extreme(pu, ps, slot, n, d, hint[slot, side], sign)
+    if sign * (pu[slot, top] + ps[slot, top] * d - c) <= 0:
+        hint[slot, side] = top
         return n
-    m = 0
-    pu_, ps_, pv = pu[slot, n - 1], ps[slot, n - 1], vals[n - 1]
-    for i in range(n):
-        qu, qs, qv = pu[slot, i], ps[slot, i], vals[i]
-        if (qv <= 0) != (pv <= 0):
-            t = pv / (pv - qv)
-            xu, xs = pu_ + t * (qu - pu_), ps_ + t * (qs - ps_)
-            if m == 0 or ou[m - 1] != xu or os_[m - 1] != xs:
-                if m >= CAP:
-                    return -1
-                ou[m], os_[m] = xu, xs
-                m += 1
-        if qv <= 0 and (m == 0 or ou[m - 1] != qu or os_[m - 1] != qs):
-            if m >= CAP:
-                return -1
-            ou[m], os_[m] = qu, qs
+    last, k = top, 1
+    while k < n:
+        nx = last + 1 if last + 1 < n else 0
+        if sign * (pu[slot, nx] + ps[slot, nx] * d - c) <= 0:
+            break
+        last, k = nx, k + 1
+    if k == n:
+        return 0
+    first = top
+    while True:
+        pv = first - 1 if first > 0 else n - 1
+        if sign * (pu[slot, pv] + ps[slot, pv] * d - c) <= 0:
+            break
+        first, k = pv, k + 1
+    p = first - 1 if first > 0 else n - 1  # kept, before the cut chain
+    q = last + 1 if last + 1 < n else 0  # kept, after it
+    m, i = 0, q
+    while True:  # the kept chain q .. p, then the crossings on p->first and last->q
+        ou[m], os_[m] = pu[slot, i], ps[slot, i]
+        m += 1
+        if i == p:
+            break
+        i = i + 1 if i + 1 < n else 0
+    vp = sign * (pu[slot, p] + ps[slot, p] * d - c)
+    if vp < 0:
+        vf = sign * (pu[slot, first] + ps[slot, first] * d - c)
+        t = vp / (vp - vf)
+        ou[m] = pu[slot, p] + t * (pu[slot, first] - pu[slot, p])
+        os_[m] = ps[slot, p] + t * (ps[slot, first] - ps[slot, p])
+        m += 1
+    vq = sign * (pu[slot, q] + ps[slot, q] * d - c)
+    if vq < 0:
+        vl = sign * (pu[slot, last] + ps[slot, last] * d - c)
+        t = vl / (vl - vq)
+        xu = pu[slot, last] + t * (pu[slot, q] - pu[slot, last])
+        xs = ps[slot, last] + t * (ps[slot, q] - ps[slot, last])
+        if ou[m - 1] != xu or os_[m - 1] != xs:
+            ou[m], os_[m] = xu, xs
             m += 1
-        pu_, ps_, pv = qu, qs, qv
-    if m > 1 and ou[0] == ou[m - 1] and os_[0] == os_[m - 1]:
-        m -= 1
+    if m > CAP:
+        return -1
     for i in range(m):
         pu[slot, i], ps[slot, i] = ou[i], os_[i]
+    other = hint[slot, 1 - side]  # the other extreme is kept: where it went
+    hint[slot, 1 - side] = (other - q) % n if (other - first) % n >= k else m - 1
+    hint[slot, side] = m - 1
     return m
 
 
@@ -185,10 +214,12 @@ def _start_values(xs: Any, ys: Any, e: float, a: int, u1: float, u2: float, b: i
 @njit(cache=True)
 def search(xs: Any, ys: Any, e: float, lo: float, hi: float, slack: float,
            merge_age: int, merge_sources: int, e_back: float, low: float,
-           high: float) -> tuple[int, int, Any, Any, Any]:  # pragma: no cover - compiled
+           high: float, cap: int) -> tuple[int, int, Any, Any, Any]:  # pragma: no cover
     """The float search and its walk back: ``(status, count, frames, numerators,
     digits)`` — the vertex values as decimals ``numerator / 10**digits`` (digits -1:
-    ``low``, -2: ``high``). ``merge_age < 0``: never merge."""
+    ``low``, -2: ``high``). ``merge_age < 0``: never merge. Its arrays are allocated
+    once, ``cap`` times a guess (status :data:`GROW`: too small, call again with a larger
+    ``cap``): arrays never reassigned in the loop need no reference counting there."""
     x0, xn = xs[0], xs[-1]
     nf = xn - x0 + 1
     at = np.full(nf, -1, _I)
@@ -197,51 +228,57 @@ def search(xs: Any, ys: Any, e: float, lo: float, hi: float, slack: float,
     smax = hi - lo + 1
     K = np.empty(nf, _I)
     pstart = np.empty(nf + 1, _I)  # pieces of frame f: pstart[f] .. pstart[f+1]
-    plo = np.empty(64, _F)
-    phi = np.empty(64, _F)
-    pcs = np.empty(65, _I)  # piece i: contributions pcs[i] .. pcs[i+1]; one longer than plo
-    c_head = np.empty(64, _I)
-    c_cnt = np.empty(64, _I)
+    n_src = cap * (4 * nf + 256)  # sources (and windows: one each, merged ones none)
+    n_piece = cap * (2 * nf + 64)
+    n_slot = cap * 128  # sources alive at once (each holds a polygon slot)
+    plo = np.empty(n_piece, _F)
+    phi = np.empty(n_piece, _F)
+    pcs = np.empty(n_piece + 1, _I)  # piece i: contributions pcs[i] .. pcs[i+1]
+    c_head = np.empty(8 * n_piece, _I)
+    c_cnt = np.empty(8 * n_piece, _I)
     np_, nc = 0, 0
     # windows (a, u1, u2), each a node of its source's linked list (the next window)
-    win_a = np.empty(64, _I)
-    win_u1 = np.empty(64, _F)
-    win_u2 = np.empty(64, _F)
-    node_next = np.empty(64, _I)
+    win_a = np.empty(n_src, _I)
+    win_u1 = np.empty(n_src, _F)
+    win_u2 = np.empty(n_src, _F)
+    node_next = np.empty(n_src, _I)
     nw = 0
-    # sources
-    S = np.empty((64, 8), _I)  # one row per source: the columns below
+    S = np.empty((n_src, 8), _I)  # one row per source: the columns below
     ns = 0
-    poly_u = np.empty((64, CAP), _F)
-    poly_s = np.empty((64, CAP), _F)
-    poly_n = np.zeros(64, _I)
-    free = np.empty(64, _I)  # free slots (a stack)
+    poly_u = np.empty((n_slot, CAP), _F)
+    poly_s = np.empty((n_slot, CAP), _F)
+    poly_n = np.zeros(n_slot, _I)
+    hint = np.zeros((n_slot, 2), _I)  # the vertices of least and greatest range (a guess)
+    free = np.empty(n_slot, _I)  # free slots (a stack)
     nfree = 0
     nslots = 0
-    live = np.empty(64, _I)
+    live = np.empty(n_slot, _I)
     nlive = 0
-    keep = np.empty(64, _I)
+    keep = np.empty(n_slot, _I)
     tu = np.empty(CAP + 2, _F)
-    vals = np.empty(CAP + 2, _F)
     ts = np.empty(CAP + 2, _F)
     full_source = np.full(nf + 4, -1, _I)  # the newest full source of each tag
-    # per-frame scratch
-    g_w1 = np.empty(64, _F)
-    g_w2 = np.empty(64, _F)
-    g_src = np.empty(64, _I)
-    r_src = np.empty(64, _I)
-    r_w1 = np.empty(64, _F)
-    r_w2 = np.empty(64, _F)
-    c_src = np.empty(64, _I)
-    c_up = np.empty(64, np.bool_)
-    c_down = np.empty(64, np.bool_)
-    order = np.empty(64, _I)
-    tags = np.empty(64, _I)  # merge scratch
-    olds = np.empty(64, _I)
-    group = np.empty(64, _I)
-    done = np.empty(64, np.bool_)
-    hull_u = np.empty(256, _F)
-    hull_s = np.empty(256, _F)
+    # per-frame scratch (at most one entry per live source)
+    g_w1 = np.empty(n_slot, _F)
+    g_w2 = np.empty(n_slot, _F)
+    g_src = np.empty(n_slot, _I)
+    r_src = np.empty(n_slot, _I)
+    r_w1 = np.empty(n_slot, _F)
+    r_w2 = np.empty(n_slot, _F)
+    c_src = np.empty(n_slot, _I)
+    c_up = np.empty(n_slot, np.bool_)
+    c_down = np.empty(n_slot, np.bool_)
+    order = np.empty(n_slot, _I)
+    tags = np.empty(n_slot, _I)  # merge scratch
+    olds = np.empty(n_slot, _I)
+    group = np.empty(n_slot, _I)
+    done = np.empty(n_slot, np.bool_)
+    hull_u = np.empty(n_slot * 16, _F)
+    hull_s = np.empty(n_slot * 16, _F)
+    new_a = np.empty(n_slot + 2, _I)
+    new_u1 = np.empty(n_slot + 2, _F)
+    new_u2 = np.empty(n_slot + 2, _F)
+    new_tag = np.empty(n_slot + 2, _I)
     l0 = max(lo, ys[0] - e)
     h0 = min(hi, ys[0] + e)
     K[0] = 1
@@ -251,24 +288,14 @@ def search(xs: Any, ys: Any, e: float, lo: float, hi: float, slack: float,
     pcs[1] = 0
     np_ = 1
     pstart[1] = 1
-    new_a = np.empty(8, _I)
-    new_u1 = np.empty(8, _F)
-    new_u2 = np.empty(8, _F)
-    new_tag = np.empty(8, _I)
     new_a[0], new_u1[0], new_u2[0], new_tag[0] = x0, l0, h0, 2
     nnew = 1
     kprev = 1
     for b in range(x0 + 1, xn + 1):
         # create the sources queued at the previous frame (the Python search appends
         # them at the end of that frame, then merges: both happen here)
-        if nw + nnew > win_a.shape[0]:
-            win_a = _grow(win_a, nw + nnew)
-            win_u1 = _grow(win_u1, nw + nnew)
-            win_u2 = _grow(win_u2, nw + nnew)
-            node_next = _grow(node_next, nw + nnew)
-        if ns + nnew + 4 > S.shape[0]:  # also room for this frame's merged sources
-            need = ns + nnew + 4
-            S = _grow2(S, need)
+        if ns + nnew + 4 > n_src:  # also room for this frame's merged sources
+            return GROW, 0, np.empty(0, _I), np.empty(0, _I), np.empty(0, _I)
         for q in range(nnew):
             win_a[nw], win_u1[nw], win_u2[nw] = new_a[q], new_u1[q], new_u2[q]
             node_next[nw] = -1
@@ -279,10 +306,8 @@ def search(xs: Any, ys: Any, e: float, lo: float, hi: float, slack: float,
                 nfree -= 1
                 slot = free[nfree]
             else:
-                if nslots + 1 > poly_n.shape[0]:
-                    poly_u = _grow2(poly_u, nslots + 1)
-                    poly_s = _grow2(poly_s, nslots + 1)
-                    poly_n = _grow(poly_n, nslots + 1)
+                if nslots == n_slot:
+                    return GROW, 0, np.empty(0, _I), np.empty(0, _I), np.empty(0, _I)
                 slot = nslots
                 nslots += 1
             S[ns, S_SLOT] = slot
@@ -292,8 +317,7 @@ def search(xs: Any, ys: Any, e: float, lo: float, hi: float, slack: float,
             poly_u[slot, 2], poly_s[slot, 2] = u2, smax
             poly_u[slot, 3], poly_s[slot, 3] = u1, smax
             poly_n[slot] = 4
-            if nlive + 1 > live.shape[0]:
-                live = _grow(live, nlive + 1)
+            hint[slot, 0], hint[slot, 1] = 0, 2
             live[nlive] = ns
             nlive += 1
             nw += 1
@@ -302,13 +326,6 @@ def search(xs: Any, ys: Any, e: float, lo: float, hi: float, slack: float,
         # merge old sources (at the end of the previous frame in the Python search)
         if merge_age >= 0 and nlive > merge_sources:
             bm = b - 1
-            if nlive > keep.shape[0]:
-                keep = _grow(keep, nlive)
-            if nlive > tags.shape[0]:
-                tags = np.empty(2 * nlive, _I)
-                olds = np.empty(2 * nlive, _I)
-                group = np.empty(2 * nlive, _I)
-                done = np.empty(2 * nlive, np.bool_)
             nk = 0
             nold = 0
             for q in range(nlive):
@@ -342,8 +359,7 @@ def search(xs: Any, ys: Any, e: float, lo: float, hi: float, slack: float,
                     nk += 1
                     continue
                 if npts > hull_u.shape[0]:
-                    hull_u = np.empty(2 * npts, _F)
-                    hull_s = np.empty(2 * npts, _F)
+                    return GROW, 0, np.empty(0, _I), np.empty(0, _I), np.empty(0, _I)
                 m = 0
                 born = 0
                 for r in range(ng):
@@ -364,14 +380,13 @@ def search(xs: Any, ys: Any, e: float, lo: float, hi: float, slack: float,
                 for i in range(hn):
                     poly_u[slot, i], poly_s[slot, i] = tu[i], ts[i]
                 poly_n[slot] = hn
+                hint[slot, 0], hint[slot, 1] = 0, 0
                 for r in range(1, ng):
                     free[nfree] = S[group[r], S_SLOT]
                     nfree += 1
                 # link the members' window lists one after the other
                 for r in range(ng - 1):
                     node_next[S[group[r], S_TAIL]] = S[group[r + 1], S_HEAD]
-                if ns + 1 > S.shape[0]:
-                    S = _grow2(S, ns + 1)
                 cnt = 0
                 for r in range(ng):
                     cnt += S[group[r], S_CNT]
@@ -383,7 +398,8 @@ def search(xs: Any, ys: Any, e: float, lo: float, hi: float, slack: float,
                 keep[nk] = ns
                 nk += 1
                 ns += 1
-            live, keep = keep, live
+            for q in range(nk):
+                live[q] = keep[q]
             nlive = nk
         f = b - x0
         j = at[f]
@@ -392,19 +408,6 @@ def search(xs: Any, ys: Any, e: float, lo: float, hi: float, slack: float,
         else:
             lb, hb = max(lo, ys[j] - e), min(hi, ys[j] + e)
         ng_, nr, ncut, nk = 0, 0, 0, 0
-        if nlive > keep.shape[0]:  # keep and live swap: each its own size
-            keep = _grow(keep, nlive)
-        if nlive > g_w1.shape[0]:
-            g_w1 = _grow(g_w1, nlive)
-            g_w2 = _grow(g_w2, nlive)
-            g_src = _grow(g_src, nlive)
-            r_src = _grow(r_src, nlive)
-            r_w1 = _grow(r_w1, nlive)
-            r_w2 = _grow(r_w2, nlive)
-            c_src = _grow(c_src, nlive)
-            c_up = _grow(c_up, nlive)
-            c_down = _grow(c_down, nlive)
-            order = _grow(order, nlive)
         for q in range(nlive):
             src = live[q]
             slot = S[src, S_SLOT]
@@ -413,11 +416,12 @@ def search(xs: Any, ys: Any, e: float, lo: float, hi: float, slack: float,
                 nfree += 1
                 continue
             d = b - S[src, S_A]
-            w1, w2 = np.inf, -np.inf
-            for i in range(poly_n[slot]):
-                v = poly_u[slot, i] + poly_s[slot, i] * d
-                w1 = min(w1, v)
-                w2 = max(w2, v)
+            n = poly_n[slot]
+            lo_i = _extreme(poly_u, poly_s, slot, n, d, hint[slot, 0], -1.0)
+            hi_i = _extreme(poly_u, poly_s, slot, n, d, hint[slot, 1], 1.0)
+            hint[slot, 0], hint[slot, 1] = lo_i, hi_i
+            w1 = poly_u[slot, lo_i] + poly_s[slot, lo_i] * d
+            w2 = poly_u[slot, hi_i] + poly_s[slot, hi_i] * d
             up, down = w2 > hb, w1 < lb
             if down:
                 w1 = lb
@@ -442,7 +446,8 @@ def search(xs: Any, ys: Any, e: float, lo: float, hi: float, slack: float,
             else:
                 r_src[nr], r_w1[nr], r_w2[nr] = src, w1, w2
                 nr += 1
-        live, keep = keep, live
+        for q in range(nk):
+            live[q] = keep[q]
         nlive = nk
         # the pieces of frame b
         p0 = np_
@@ -454,13 +459,8 @@ def search(xs: Any, ys: Any, e: float, lo: float, hi: float, slack: float,
                     order[r] = order[r - 1]
                     r -= 1
                 order[r] = q
-            if np_ + ng_ + 1 > plo.shape[0]:
-                plo = _grow(plo, np_ + ng_ + 1)
-                phi = _grow(phi, np_ + ng_ + 1)
-                pcs = _grow(pcs, plo.shape[0] + 1)
-            if nc + ng_ > c_head.shape[0]:
-                c_head = _grow(c_head, nc + ng_)
-                c_cnt = _grow(c_cnt, nc + ng_)
+            if np_ + ng_ + 1 > n_piece or nc + ng_ > c_head.shape[0]:
+                return GROW, 0, np.empty(0, _I), np.empty(0, _I), np.empty(0, _I)
             for qq in range(ng_):
                 q = order[qq]
                 w1, w2, src = g_w1[q], g_w2[q], g_src[q]
@@ -475,10 +475,8 @@ def search(xs: Any, ys: Any, e: float, lo: float, hi: float, slack: float,
                 pcs[np_] = nc
         else:
             kb = kprev + 1
-            if np_ + 2 > plo.shape[0]:
-                plo = _grow(plo, np_ + 2)
-                phi = _grow(phi, np_ + 2)
-                pcs = _grow(pcs, plo.shape[0] + 1)
+            if np_ + 2 > n_piece:
+                return GROW, 0, np.empty(0, _I), np.empty(0, _I), np.empty(0, _I)
             plo[np_], phi[np_] = lb, hb
             pcs[np_] = nc
             np_ += 1
@@ -507,11 +505,11 @@ def search(xs: Any, ys: Any, e: float, lo: float, hi: float, slack: float,
                 d = b - S[src, S_A]
                 n = poly_n[slot]
                 if low_p >= 0:
-                    n = _clip(poly_u, poly_s, slot, n, d, phi[low_p] - slack, False,
-                              vals, tu, ts)
+                    n = _clip(poly_u, poly_s, hint, slot, n, d, phi[low_p] - slack,
+                              False, tu, ts)
                 if high_p >= 0 and n > 0:
-                    n = _clip(poly_u, poly_s, slot, n, d, plo[high_p] + slack, True,
-                              vals, tu, ts)
+                    n = _clip(poly_u, poly_s, hint, slot, n, d, plo[high_p] + slack,
+                              True, tu, ts)
                 if n < 0:
                     return OVERFLOW, 0, np.empty(0, _I), np.empty(0, _I), np.empty(0, _I)
                 poly_n[slot] = n
@@ -527,9 +525,9 @@ def search(xs: Any, ys: Any, e: float, lo: float, hi: float, slack: float,
                 d = b - S[src, S_A]
                 n = poly_n[slot]
                 if c_up[q]:
-                    n = _clip(poly_u, poly_s, slot, n, d, hb, True, vals, tu, ts)
+                    n = _clip(poly_u, poly_s, hint, slot, n, d, hb, True, tu, ts)
                 if c_down[q] and n > 0:
-                    n = _clip(poly_u, poly_s, slot, n, d, lb, False, vals, tu, ts)
+                    n = _clip(poly_u, poly_s, hint, slot, n, d, lb, False, tu, ts)
                 if n < 0:
                     return OVERFLOW, 0, np.empty(0, _I), np.empty(0, _I), np.empty(0, _I)
                 poly_n[slot] = n
@@ -547,12 +545,6 @@ def search(xs: Any, ys: Any, e: float, lo: float, hi: float, slack: float,
                         S[src, S_ALIVE] = 0
                 nlive = nk
         # queue the new sources: one per piece, and the full source
-        npieces = np_ - p0
-        if npieces + 1 > new_a.shape[0]:
-            new_a = _grow(new_a, npieces + 1)
-            new_u1 = _grow(new_u1, npieces + 1)
-            new_u2 = _grow(new_u2, npieces + 1)
-            new_tag = _grow(new_tag, npieces + 1)
         for p in range(p0, np_):
             new_a[nnew], new_u1[nnew], new_u2[nnew], new_tag[nnew] = b, plo[p], phi[p], kb + 1
             nnew += 1
@@ -562,8 +554,6 @@ def search(xs: Any, ys: Any, e: float, lo: float, hi: float, slack: float,
         full_source[kb + 2] = ns + nnew  # the id it will get
         new_a[nnew], new_u1[nnew], new_u2[nnew], new_tag[nnew] = b, lb, hb, kb + 2
         nnew += 1
-        if nslots + nnew + 1 > free.shape[0]:
-            free = _grow(free, nslots + nnew + 1)
         kprev = kb
     count = K[nf - 1]
     return _walk(xs, ys, e, e_back, lo, hi, low, high, at, K, pstart, plo, phi, pcs, c_head,
