@@ -1,8 +1,9 @@
 """The editor's live protocol in real headless Chromium (issue 12), on generated scenes of
 1000 and 4000 points: an update is a delta in proportion to the change, the live preview
 shows the dragged point where the release puts it and never switches itself off, and
-the page-side timings are printed (preview round trip, release -> redrawn, bytes per
-update). Timings are printed, not asserted: they depend on the machine and on the engine.
+the page-side timings are printed (preview round trip, release -> redrawn and -> the
+frame after it painted, medians and p95, bytes per update). Timings are printed, not
+asserted: they depend on the machine and on the engine.
 The editor runs as ``fesinc edit`` does, in a process of its own (in the test's process
 it would share its interpreter with the browser's driver).
 """
@@ -69,6 +70,11 @@ def p95(xs: list[float]) -> float:
     return sorted(xs)[min(len(xs) - 1, round(0.95 * (len(xs) - 1)))]
 
 
+def spread(xs: list[float]) -> str:
+    """Median and p95 (ms) of some timings, as printed."""
+    return f"median {statistics.median(xs):.0f} ms, p95 {p95(xs):.0f} ms"
+
+
 def movable(run: Running) -> str:
     """A point whose time and value domains are both wider than nothing, shown on screen."""
     point: str = run.page.evaluate("""() => {
@@ -105,14 +111,15 @@ def test_drags_on_the_live_protocol(scene: tuple[int, Running],
     n, run = scene
     page = run.page
     page.evaluate("() => { const t = window.fesincEditor.timings(); "
-                  "t.preview.length = 0; t.redraw.length = 0; }")
+                  "t.preview.length = 0; t.redraw.length = 0; t.painted.length = 0; }")
     first = page.evaluate("window.fesincEditor.traffic()")
     assert first and not first[0]["delta"], "the first load is a whole state"
     full = first[0]["bytes"]
     point = movable(run)
     moves: list[dict[str, Any]] = []
     served: list[float] = []  # the server's share of each preview (its Server-Timing)
-    for k, (dx, dy) in enumerate([(40, -25), (-30, 0), (0, 30)]):  # diagonal, in time, in value
+    # diagonal, in time, in value, and back: six releases for the printed median and p95
+    for k, (dx, dy) in enumerate([(40, -25), (-30, 0), (0, 30), (-40, 25), (30, 0), (0, -30)]):
         before = len(page.evaluate("window.fesincEditor.traffic()"))
         where = drag(run, point, 30, dx, dy)
         sx, sy = where["shown"]
@@ -123,18 +130,17 @@ def test_drags_on_the_live_protocol(scene: tuple[int, Running],
         states = [a for a in answers if a["op"] in ("move", "state")]  # no whole state
         assert [a["op"] for a in states] == ["move"] and states[0]["delta"], states
         moves.append(states[0])
+    page.wait_for_function(f"window.fesincEditor.timings().painted.length >= {len(moves)}")
     t = page.evaluate("window.fesincEditor.timings()")
-    previews, redraws = t["preview"], t["redraw"]
+    previews, redraws, painted = t["preview"], t["redraw"], t["painted"]
     # one in flight, the newest position only: a preview answered for each drag, even
     # when one takes longer than the old 0.4 s patience
-    assert len(previews) >= 3
+    assert len(previews) >= len(moves)
     assert max(m["bytes"] for m in moves) < full / 50, (moves, full)
-    server = ", ".join(f"{m['server']:.0f}" for m in moves)
-    sizes = ", ".join(str(m["bytes"]) for m in moves)
     with capsys.disabled():
-        print(f"\n[editor live] {n} points: preview round trip median "
-              f"{statistics.median(previews):.0f} ms, p95 {p95(previews):.0f} ms, of which "
-              f"the server {statistics.median(served):.0f} ms median ({len(previews)} previews "
-              f"over 3 drags of 30 moves); release -> redrawn "
-              f"{', '.join(f'{r:.0f}' for r in redraws)} ms, of which the server {server} ms; "
-              f"payload: whole state {full} B, a move's delta {sizes} B")
+        print(f"\n[editor live] {n} points: preview round trip {spread(previews)} "
+              f"({len(previews)} previews over {len(moves)} drags of 30 moves), of which the "
+              f"server {spread(served)}; release -> redrawn {spread(redraws)}, -> painted "
+              f"{spread(painted)}, of which the server {spread([m['server'] for m in moves])}; "
+              f"payload: whole state {full} B, a move's delta "
+              f"{', '.join(str(m['bytes']) for m in moves)} B")
