@@ -72,6 +72,27 @@ def test_busy_port_is_a_clear_error(tmp_path: Path) -> None:
             LocalServer(Editor.open(target), port=port)
 
 
+def test_a_client_given_the_url_before_the_server_runs_is_answered(tmp_path: Path) -> None:
+    """``fesinc edit`` prints the URL before uvicorn starts: the socket listens from the
+    moment it is bound, so a client that comes at once is queued, not refused."""
+    target = tmp_path / "smile.json"
+    shutil.copy(EXAMPLES / "smile.json", target)
+    server = LocalServer(Editor.open(target))
+    early = socket.create_connection(("127.0.0.1", server.port), timeout=5)  # not refused
+    try:
+        early.sendall(f"GET /api/state HTTP/1.1\r\nHost: 127.0.0.1:{server.port}\r\n"
+                      f"X-Fesinc-Token: {server.token}\r\nConnection: close\r\n\r\n"
+                      .encode())
+        server.start()
+        answer = b""
+        while chunk := early.recv(65536):
+            answer += chunk
+        assert answer.startswith(b"HTTP/1.1 200"), answer[:200]
+    finally:
+        early.close()
+        server.stop()
+
+
 def test_edit_prints_the_url_and_serves(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     target = tmp_path / "smile.json"
     shutil.copy(EXAMPLES / "smile.json", target)

@@ -1151,6 +1151,9 @@ class LocalServer:
             raise FesincError(f"--port {port}: cannot listen on 127.0.0.1:{port}: "
                               f"{exc.strerror or exc}") from None
         self.port: int = self.socket.getsockname()[1]
+        # listening from now on: a client given the URL (printed next) before uvicorn has
+        # started is queued in the backlog, not refused
+        self.socket.listen(128)
         self.app = create_app(editor, token=self.token, port=self.port)
         config = uvicorn.Config(self.app, log_level="warning", lifespan="off",
                                 access_log=False)
