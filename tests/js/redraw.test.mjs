@@ -117,3 +117,18 @@ test("no change redraws nothing; plans merge; keys compare by identity", () => {
   assert.ok(!sameKey([1, "x", o], [1, "x", {}]));
   assert.ok(!sameKey(null, []) && !sameKey([1], [1, 2]));
 });
+
+test("indexes reused across a delta equal those built from scratch", () => {
+  const r = rng(5);
+  const plain = (ix) => ({ cps: [...ix.cpById], cons: [...ix.conById].map(([k]) => k),
+    params: [...ix.paramIndex], lanes: [...ix.lanes].map(([k, l]) => [k, l.map((c) => c.id)]) });
+  let st = seq.first, ix = index(st), reused = 0;
+  for (let k = 0; k < 300; k++) {
+    const after = applyDelta(st, randomDelta(st, r));
+    const next = index(after, { state: st, ...ix });
+    assert.deepStrictEqual(plain(next), plain(index(after)));
+    if (next.lanes.size && [...next.lanes].some(([name, l]) => l === ix.lanes.get(name))) reused++;
+    [st, ix] = r() < 0.7 ? [after, next] : [seq.first, index(seq.first)];
+  }
+  assert.ok(reused > 50, reused);
+});

@@ -400,10 +400,11 @@ function drawBlocks(g) {
   }
 }
 
-/** Redraw a point's drag: on a big scene (more than CULL points), after the drag's first
- *  full redraw, only what the drag moves — the lanes of the dragged point and of the
- *  previewed ones (their curves and points), the dragged point's bars and its tip; the
- *  links and bar ends of the selection are hidden until the release redraws it all. */
+/** Redraw a point's drag: on a big scene (more than CULL points) only what the drag
+ *  moves — the lanes of the dragged point and of the previewed ones (their curves and
+ *  points, only the attributes that change), the dragged point's bars and its tip (a
+ *  whole drawing first only when what is drawn is not current); the links and bar ends
+ *  of the selection are hidden until the release redraws the lanes the drag touched. */
 let dragDrawn = null, dragLanes = new Set();
 export function redrawDrag() {
   const d = ui.drag, S = ui.S;

@@ -91,13 +91,28 @@ export function bound(state, variable) {
   return state.domains.bounds[variable] || { lo: null, hi: null, lo_text: null, hi_text: null };
 }
 
-/** Indexes over a state: points by id, constraints by id, each lane's points in time order. */
-export function index(state) {
+/** Indexes over a state: points by id, constraints by id, each lane's points in time order.
+ *  With `prev` (the indexes of the state before, `{state, ...indexes}`), what a delta left
+ *  as it was is reused: the constraints' and lanes' indexes when those lists are the same,
+ *  each lane none of whose points changed (4000 points: a few ms less per state). */
+export function index(state, prev = null) {
   const cpById = new Map(state.cps.map((c) => [c.id, c]));
-  const conById = new Map(state.constraints.map((c) => [c.id, c]));
-  const paramIndex = new Map(state.parameters.map((p, i) => [p.name, i]));
-  const lanes = new Map(state.parameters.map((p) => [p.name, []]));
-  for (const c of state.cps) lanes.get(c.parameter).push(c);
-  for (const list of lanes.values()) list.sort((a, b) => a.t - b.t);
+  const was = prev && prev.state;
+  const conById = was && was.constraints === state.constraints ? prev.conById
+    : new Map(state.constraints.map((c) => [c.id, c]));
+  const sameLanes = was && was.parameters === state.parameters && was.cps.length === state.cps.length;
+  const paramIndex = sameLanes ? prev.paramIndex : new Map(state.parameters.map((p, i) => [p.name, i]));
+  const dirty = new Set();
+  if (sameLanes) {
+    for (const c of state.cps) {
+      const old = prev.cpById.get(c.id);
+      if (old === c) continue;
+      if (!old) return index(state);  // a point added (and one removed): all of it
+      dirty.add(c.parameter).add(old.parameter);
+    }
+  }
+  const lanes = new Map(state.parameters.map((p) => [p.name, sameLanes && !dirty.has(p.name) ? prev.lanes.get(p.name) : []]));
+  for (const c of state.cps) if (!sameLanes || dirty.has(c.parameter)) lanes.get(c.parameter).push(c);
+  for (const [name, list] of lanes) if (!sameLanes || dirty.has(name)) list.sort((a, b) => a.t - b.t);
   return { cpById, conById, paramIndex, lanes };
 }

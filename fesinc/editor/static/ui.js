@@ -33,8 +33,9 @@ export const ui = {
 
 /** Take a new state from the server and rebuild the indexes; drop what no longer exists. */
 export function takeState(st) {
+  const prev = ui.S ? { state: ui.S, cpById: ui.cpById, conById: ui.conById, paramIndex: ui.paramIndex, lanes: ui.lanes } : null;
   ui.S = st;
-  Object.assign(ui, index(st));
+  Object.assign(ui, index(st, prev));
   if (ui.selected && !ui.cpById.has(ui.selected)) ui.selected = null;
   for (const id of [...ui.selection]) if (!ui.cpById.has(id)) ui.selection.delete(id);
   if (ui.selected) ui.selection.add(ui.selected);
