@@ -853,13 +853,20 @@ class Session:
         """
         if end not in ("lo", "hi"):
             raise ModelError("end must be 'lo' or 'hi'", where="group")
+        from fesinc.backends._certify import certify_domains
+
         system, _ = self._shift_system(variables)
         lp = get("lp")
         if not isinstance(lp, CertifyingBackend):  # pragma: no cover - lp certifies
             raise FesincError("the lp backend cannot certify here")
-        d = lp.domains(system, certify=True)
         side: Literal["lo", "hi"] = "lo" if end == "lo" else "hi"
-        return tuple(o for o in d.why(SHIFT, side) if not o.startswith("group:"))
+        if system.is_difference_only:  # shortest paths: every end at once, cheaply
+            origins = lp.domains(system, certify=True).why(SHIFT, side)
+        else:  # the shift's own end only (the rest of the model's would cost seconds)
+            got = certify_domains(system, backend=lp.name, only=[SHIFT])
+            cert = got.certificates[SHIFT][0 if side == "lo" else 1] if got.feasible else None
+            origins = () if cert is None else cert.origins
+        return tuple(o for o in origins if not o.startswith("group:"))
 
     def _shift_system(self, variables: Sequence[str]) -> tuple[LinearSystem, dict[str, Fraction]]:
         model = self._state.model

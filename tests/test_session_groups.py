@@ -7,11 +7,15 @@ from fractions import Fraction
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import fesinc
+from fesinc.backends import get
 from fesinc.errors import InconsistentError, ModelError
 from fesinc.model.linear import evaluate
-from fesinc.session import Session
+from fesinc.session import SHIFT, Session
+from fesinc.testing.scenes import generate_scene
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 GROUP = ["s1_ly1.t", "s1_ly2.t", "s1_ry1.t"]
@@ -123,3 +127,26 @@ def test_group_why_names_what_stops_the_group(scene: Session) -> None:
     assert freer is None or freer > hi
     with pytest.raises(ModelError):
         scene.group_why(GROUP, "up")
+
+
+@settings(max_examples=6, deadline=None)
+@given(seed=st.integers(0, 2**16), picks=st.lists(st.integers(0, 10**6), min_size=1,
+                                                   max_size=3), end=st.sampled_from(["lo", "hi"]))
+def test_group_why_names_rows_that_alone_hold_the_end(seed: int, picks: list[int],
+                                                      end: str) -> None:
+    """On generated scenes (general linear rows: the shift's own certified end, not the
+    whole model's), the origins named, with the group's ties, stop the group exactly
+    where the whole model does."""
+    s = Session(generate_scene(40, seed=seed), "lp")
+    names = s.model.system.variables
+    group = list(dict.fromkeys(names[k % len(names)] for k in picks))
+    lo, hi = s.group_domain(group)
+    whole = lo if end == "lo" else hi
+    why = s.group_why(group, end)
+    if whole is None:
+        assert why == ()
+        return
+    system, _ = s._shift_system(group)
+    alone = system.only([*why, *(f"group:{v}" for v in group)])
+    got = get("lp").domains(alone).bounds[SHIFT]
+    assert (got[0] if end == "lo" else got[1]) == whole

@@ -170,7 +170,8 @@ def projections(low: Lowered, propagation_rounds: int = 40, witness_rounds: int 
     olo = np.minimum(olo, ohi)
     scale = np.maximum(1.0, np.abs(np.where(np.isfinite(olo), olo, 0.0)))
     fixed = (ohi - olo) <= _FIXED * scale
-    value = np.where(fixed, (olo + ohi) / 2, 0.0)
+    value = np.zeros(low.n)
+    value[fixed] = (olo[fixed] + ohi[fixed]) / 2  # (inf + -inf elsewhere: not asked)
     rep, off = _aliases(low, fixed)
     aliased = rep != np.arange(low.n)
     if aliased.any():  # a representative's outer bounds: the intersection over its class
