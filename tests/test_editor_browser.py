@@ -44,7 +44,11 @@ class Running:
     def __init__(self, browser: Any, path: Path, *, width: int = 1500, height: int = 900) -> None:
         self.path = path
         self.server = LocalServer(Editor.open(path)).start()
-        self.attach(browser, width, height)
+        try:  # a page that cannot attach must not leave the server running
+            self.attach(browser, width, height)
+        except BaseException:
+            self.server.stop()
+            raise
 
     def attach(self, browser: Any, width: int, height: int) -> None:
         """Open a page of that size on the server, page errors collected."""

@@ -39,12 +39,17 @@ class Served(Running):
             [sys.executable, "-c", "from fesinc.cli import main; main()", "edit", str(path),
              "--no-browser"], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
             env=env)
-        assert self.proc.stdout is not None
-        url = self.proc.stdout.readline().strip()
-        assert url.startswith("http://127.0.0.1:"), url
-        self.path = path
-        self.server = SimpleNamespace(url=url)  # type: ignore[assignment]
-        self.attach(browser, width, height)
+        try:  # a page that cannot attach must not leave the server running
+            assert self.proc.stdout is not None
+            url = self.proc.stdout.readline().strip()
+            assert url.startswith("http://127.0.0.1:"), url
+            self.path = path
+            self.server = SimpleNamespace(url=url)  # type: ignore[assignment]
+            self.attach(browser, width, height)
+        except BaseException:
+            self.proc.kill()
+            self.proc.wait(timeout=30)
+            raise
 
     def close(self) -> None:
         self.context.close()
