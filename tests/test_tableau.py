@@ -10,7 +10,9 @@ from fractions import Fraction
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from fesinc._pivoting import Tableau
 from fesinc.backends import get
+from fesinc.backends.exact import Simplex
 from fesinc.model.linear import LinearSystem, Row, Source, evaluate
 from fesinc.strategies._tableau import LocalSimplex
 from fesinc.strategies.values import clamp
@@ -65,3 +67,38 @@ def test_each_answer_is_the_exact_domains_nearest_point(data: st.DataObject) -> 
         solution = {f"x{i}": tab.value(i) for i in range(n)}
         assert not evaluate(system, solution)
         assert all(solution[f"x{i}"] == y for i, y in placed.items())
+
+
+def _in_fmpq(s: Simplex) -> Tableau:
+    """A copy of ``s``'s tableau in flint ``fmpq``."""
+    import flint
+
+    def q(x: Fraction | None) -> object:
+        return None if x is None else flint.fmpq(x.numerator, x.denominator)
+
+    t = Tableau()
+    t.rows = {b: {j: q(c) for j, c in row.items()} for b, row in s.rows.items()}
+    t.cols = {j: set(rs) for j, rs in s.cols.items()}
+    t.lo, t.hi, t.beta = [q(x) for x in s.lo], [q(x) for x in s.hi], [q(x) for x in s.beta]
+    return t
+
+
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.data())
+def test_the_shared_pivoting_is_the_same_in_fractions_and_fmpq(data: st.DataObject) -> None:
+    """One definition of the pivoting serves both number types: from the same feasible
+    tableau, Bland's rule takes the same steps in ``Fraction`` (the backend's simplex) and
+    in ``fmpq`` (the drags'), and the optimum is the exact backend's domain end."""
+    system, _ = data.draw(systems())
+    s = Simplex(system)
+    s.feasible()
+    t = _in_fmpq(s)
+    g = data.draw(st.integers(0, len(system.variables) - 1))
+    sign = data.draw(st.sampled_from((1, -1)))
+    best = s.optimise(g, sign)
+    bounded = t._climb(g, sign)
+    lo, hi = get("exact").domains(system)[f"x{g}"]
+    assert best == (hi if sign > 0 else lo)
+    assert bounded == (best is not None)
+    assert t.rows.keys() == s.rows.keys()
+    assert [Fraction(int(x.p), int(x.q)) for x in t.beta] == s.beta

@@ -21,6 +21,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from fractions import Fraction
 from typing import ClassVar
 
+from fesinc._pivoting import Tableau
 from fesinc.backends.base import (
     NO_FIXED,
     Capabilities,
@@ -64,12 +65,13 @@ class _Conflict(Exception):
         super().__init__(", ".join(self.origins))
 
 
-class Simplex:
+class Simplex(Tableau):
     """The general simplex over one system (built once; bounds fixed at construction).
 
     Variables ``0..n-1`` are the system's; ``n..`` are slacks, one per row with two
     or more terms. ``rows[b]`` expresses basic ``b`` over non-basic variables;
-    ``cols[j]`` lists the basic variables whose rows contain ``j``.
+    ``cols[j]`` lists the basic variables whose rows contain ``j``. The pivoting (Bland's
+    choice, ratio test, pivot) is :class:`fesinc._pivoting.Tableau`'s, in ``Fraction``.
     """
 
     def __init__(self, system: LinearSystem) -> None:
@@ -129,46 +131,6 @@ class Simplex:
             beta[v] = sum((c * beta[j] for j, c in terms.items()), ZERO)
         self.beta = beta
 
-    # --- tableau operations ---------------------------------------------------------------
-
-    def _pivot(self, b: int, j: int) -> None:
-        """Basic ``b`` leaves, non-basic ``j`` enters (assignment unchanged)."""
-        row = self.rows.pop(b)
-        a = row.pop(j)
-        for k in row:
-            self.cols[k].discard(b)
-        self.cols[j].discard(b)
-        # x_j = (b - sum_{k != j} a_k x_k) / a
-        new = {k: -c / a for k, c in row.items()}
-        new[b] = 1 / a
-        users = self.cols.pop(j)
-        for r in users:
-            rrow = self.rows[r]
-            f = rrow.pop(j)
-            for k, c in new.items():
-                v = rrow.get(k, ZERO) + f * c
-                if v:
-                    if k not in rrow:
-                        self.cols.setdefault(k, set()).add(r)
-                    rrow[k] = v
-                elif k in rrow:
-                    del rrow[k]
-                    self.cols[k].discard(r)
-        self.rows[j] = new
-        self.cols[b] = set(users)
-        for k in new:
-            if k != b:
-                self.cols.setdefault(k, set()).add(j)
-        self.cols[b].add(j)
-
-    def _move(self, j: int, delta: Fraction) -> None:
-        """Change non-basic ``j`` by ``delta`` and every basic variable with it."""
-        if not delta:
-            return
-        self.beta[j] += delta
-        for r in self.cols.get(j, ()):
-            self.beta[r] += self.rows[r][j] * delta
-
     def feasible(self) -> None:
         """Make the assignment satisfy every bound, or raise :class:`_Conflict`."""
         lo, hi, beta = self.lo, self.hi, self.beta
@@ -187,20 +149,8 @@ class Simplex:
             up = lb is not None and beta[b] < lb
             target = lb if up else hi[b]
             assert target is not None
-            entering = None
-            for j in sorted(row):
-                a = row[j]
-                if (a > 0) == up:
-                    hj = hi[j]
-                    if hj is None or beta[j] < hj:
-                        entering = j
-                        break
-                else:
-                    lj = lo[j]
-                    if lj is None or beta[j] > lj:
-                        entering = j
-                        break
-            if entering is None:
+            entering, _ = self._entering(b, 1 if up else -1)
+            if entering < 0:
                 why = [self.lo_why[b] if up else self.hi_why[b]]
                 for j, a in row.items():
                     why.append(self.hi_why[j] if (a > 0) == up else self.lo_why[j])
@@ -221,42 +171,7 @@ class Simplex:
 
         None: unbounded in that direction. The assignment stays feasible.
         """
-        lo, hi, beta = self.lo, self.hi, self.beta
-        while True:
-            obj = {k: sign * c for k, c in self.rows[v].items()} if v in self.rows \
-                else {v: Fraction(sign)}
-            entering = None
-            for j in sorted(obj):
-                c = obj[j]
-                if c > 0:
-                    hj = hi[j]
-                    if hj is None or beta[j] < hj:
-                        entering, d = j, 1
-                        break
-                elif c < 0:
-                    lj = lo[j]
-                    if lj is None or beta[j] > lj:
-                        entering, d = j, -1
-                        break
-            if entering is None:
-                return beta[v]
-            j = entering
-            own = hi[j] if d > 0 else lo[j]
-            step: Fraction | None = None if own is None else abs(own - beta[j])
-            leave: int | None = None
-            for r in sorted(self.cols.get(j, ())):
-                rate = self.rows[r][j] * d
-                bound = hi[r] if rate > 0 else lo[r]
-                if bound is None:
-                    continue
-                s = (bound - beta[r]) / rate
-                if step is None or s < step:
-                    step, leave = s, r
-            if step is None:
-                return None
-            self._move(j, step * d)
-            if leave is not None:
-                self._pivot(leave, j)
+        return self.beta[v] if self._climb(v, sign) else None
 
     def proof(self, v: int, sign: int) -> list[tuple[int, Fraction]]:
         """After :meth:`optimise` found a finite optimum: why ``sign * x_v`` cannot go further.

@@ -12,8 +12,8 @@ stopped. No float solver is called, so no fixed cost is paid per question, and t
 tableau stays warm from one question to the next.
 
 The arithmetic is flint's ``fmpq`` (python-flint, a core dependency: several times
-faster than ``Fraction``); values cross the boundary as ``Fraction``. The pivoting rule
-is Bland's (the smallest index enters and leaves), so it terminates on degenerate steps.
+faster than ``Fraction``); values cross the boundary as ``Fraction``. The pivoting is
+:class:`fesinc._pivoting.Tableau`'s, Bland's rule, the backend's exact simplex's too.
 """
 
 from __future__ import annotations
@@ -22,9 +22,9 @@ from collections.abc import Callable, Sequence
 from fractions import Fraction
 from typing import Any
 
+from fesinc._pivoting import Num as Q
+from fesinc._pivoting import Tableau
 from fesinc.model.linear import LinearSystem
-
-Q = Any  # flint.fmpq (python-flint ships no type information)
 
 
 def _fmpq() -> Any:
@@ -33,7 +33,7 @@ def _fmpq() -> Any:
     return flint.fmpq
 
 
-class LocalSimplex:
+class LocalSimplex(Tableau):
     """The rows around a ball of a system's variables, the border held at ``values``.
 
     Variables of the tableau are numbered as they come: system variables (``glob`` maps
@@ -217,7 +217,7 @@ class LocalSimplex:
         if own is None or (own - want) * sign > 0:  # the wanted value caps the optimisation
             ends[j] = want
         while self.beta[j] != want:
-            self._optimise(j, sign)
+            self._climb(j, sign)
             if self.beta[j] == want:
                 break
             loose = [self.glob[k] for k in self.rows.get(j, ())
@@ -228,75 +228,3 @@ class LocalSimplex:
                 self.grow(u)
         ends[j] = own
         return self.value(g)
-
-    def _optimise(self, v: int, sign: int) -> None:
-        """Maximise ``sign * x_v`` from the current (feasible) solution, by Bland's rule."""
-        lo, hi, beta, rows, cols = self.lo, self.hi, self.beta, self.rows, self.cols
-        while True:
-            row = rows.get(v)
-            entering, d = -1, 0
-            for j, a in (row.items() if row is not None else ((v, 1),)):
-                if entering >= 0 and j > entering:
-                    continue
-                c = a if sign > 0 else -a
-                if c > 0 and (hi[j] is None or beta[j] < hi[j]):
-                    entering, d = j, 1
-                elif c < 0 and (lo[j] is None or beta[j] > lo[j]):
-                    entering, d = j, -1
-            if entering < 0:
-                return
-            j = entering
-            own = hi[j] if d > 0 else lo[j]
-            step = None if own is None else abs(own - beta[j])
-            leave = -1
-            for r in cols[j]:
-                rate = rows[r][j] * d
-                bound = hi[r] if rate > 0 else lo[r]
-                if bound is None:
-                    continue
-                s = (bound - beta[r]) / rate
-                if step is None or s < step or (s == step and leave >= 0 and r < leave):
-                    step, leave = s, r
-            if step is None:
-                return  # unbounded: the caller's cap on ``v`` prevents it
-            self._move(j, step * d)
-            if leave >= 0:
-                self._pivot(leave, j)
-
-    def _move(self, j: int, delta: Q) -> None:
-        """Change non-basic ``j`` by ``delta`` and every basic variable with it."""
-        if not delta:
-            return
-        beta, rows = self.beta, self.rows
-        beta[j] += delta
-        for r in self.cols[j]:
-            beta[r] += rows[r][j] * delta
-
-    def _pivot(self, b: int, j: int) -> None:
-        """Basic ``b`` leaves, non-basic ``j`` enters (the solution unchanged)."""
-        rows, cols = self.rows, self.cols
-        row = rows.pop(b)
-        a = row.pop(j)
-        for k in row:
-            cols[k].discard(b)
-        cols[j].discard(b)
-        new = {k: -c / a for k, c in row.items()}  # x_j = (x_b - sum a_k x_k) / a
-        new[b] = 1 / a
-        users = cols.pop(j)
-        cols[b] = {*users, j}
-        for r in users:
-            rrow = rows[r]
-            f = rrow.pop(j)
-            for k, c in new.items():
-                y = rrow.get(k, 0) + f * c
-                if y:
-                    if k not in rrow:
-                        cols[k].add(r)
-                    rrow[k] = y
-                elif k in rrow:
-                    del rrow[k]
-                    cols[k].discard(r)
-        rows[j] = new
-        for k in new:
-            if k != b:
-                cols[k].add(j)
