@@ -16,7 +16,7 @@ import pytest
 
 from fesinc.interop.fap import read_fap
 from fesinc.interop.fit import fit_polyline
-from fesinc.interop.freefit import fit_free
+from fesinc.interop.freefit import fit_free, kernel
 from fesinc.interop.recording import Recording
 
 DATA = Path(__file__).resolve().parent.parent / "tests" / "data" / "fap-xface"
@@ -26,21 +26,26 @@ QUANTISED = {"anger": 1513, "beg": 1407, "disgust": 1588, "fear": 1668, "happy-f
 TOLERANCE = Fraction(2)
 
 
-def _fit_all(rec: Recording, free: bool) -> int:
+def _fit_all(rec: Recording, free: bool, use_kernel: bool | None = None) -> int:
     count = 0
     for tr in rec.tracks:
         values = [v for _, v in tr.samples]
         lo, hi = min(tr.lo, *values), max(tr.hi, *values)
         for run in tr.runs:
             xs, ys = [f for f, _ in run], [v for _, v in run]
-            count += (len(fit_free(xs, ys, TOLERANCE, lo, hi).frames) if free
+            count += (len(fit_free(xs, ys, TOLERANCE, lo, hi, use_kernel=use_kernel).frames)
+                      if free
                       else len(fit_polyline(xs, ys, TOLERANCE).kept))
     return count
 
 
 def table() -> str:
+    compiled = kernel() is not None
+    if compiled:  # compiled (or loaded from the cache) before the timing
+        fit_free([0, 2, 4], [Fraction(0), Fraction(1), Fraction(0)], Fraction(1, 4))
     lines = ["| file | samples | on samples | quantised (issue) | free vertices | free vs "
-             "quantised | fit CPU (free) |", "|---|---|---|---|---|---|---|"]
+             "quantised | fit CPU (free, compiled) | fit CPU (free, Python) |",
+             "|---|---|---|---|---|---|---|---|"]
     for name in sorted(QUANTISED):
         rec = read_fap(DATA / f"{name}.fap")
         samples = sum(len(tr.samples) for tr in rec.tracks)
@@ -48,10 +53,14 @@ def table() -> str:
         start = time.process_time()  # CPU time: the machine is shared
         free = _fit_all(rec, free=True)
         took = time.process_time() - start
+        start = time.process_time()
+        python = _fit_all(rec, free=True, use_kernel=False)
+        took_py = time.process_time() - start
+        assert python == free  # the same optimum either way
         q = QUANTISED[name]
         lines.append(f"| {name}.fap | {samples} | {ons} ({ons / samples:.1%}) | {q} | "
                      f"{free} ({free / samples:.1%}) | {free - q:+d} ({(free - q) / q:+.1%}) "
-                     f"| {took:.2f} s |")
+                     f"| {f'{took:.2f} s' if compiled else '-'} | {took_py:.2f} s |")
     return "\n".join(lines)
 
 

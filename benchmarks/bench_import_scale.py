@@ -1,6 +1,7 @@
 """Import time against take length: 15 s, 60 s and 240 s of 61 channels at 30 rows per
 second (60-fps timecodes), synthesised from the real Live Link Face take (its rows repeated,
-timecodes continued), read and fitted at 0.5 %, free vertices and on samples.
+timecodes continued), read and fitted at 0.5 %, free vertices (with the compiled search,
+numba, and with the pure-Python one, in the same run) and on samples.
 
 Times are CPU seconds (``time.process_time``: the machine is shared, so wall time says
 more about the neighbours than about fesinc), with the fit in this process
@@ -9,22 +10,30 @@ time per second of take; each result's ``extra_info`` records it, and the growth
 the shortest take measured in the same run (``growth``: CPU ratio / length ratio, 1.0 for
 linear).
 
+The compiled search is measured warm (compiled once before); :func:`compile_times`
+measures its first compile and a later load from the on-disk cache in fresh processes.
+
 Run with ``python -m pytest benchmarks/bench_import_scale.py --benchmark-only -s``, or
 ``python benchmarks/bench_import_scale.py [SECONDS...]`` for the table alone.
 """
 
 from __future__ import annotations
 
+import contextlib
+import os
+import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
+from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
 import pytest
 
-from fesinc.interop import import_recording, read_recording
+from fesinc.interop import freefit, import_recording, read_recording
 
 TAKE = Path(__file__).resolve().parent.parent / "tests" / "data" / "livelinkface" / \
     "alex_rom_4.csv"
@@ -63,20 +72,54 @@ class Measured:
         return self.total / self.seconds
 
 
-def measure(seconds: int, on_samples: bool) -> Measured:
+@contextlib.contextmanager
+def python_search() -> Iterator[None]:
+    """The free-vertex fit without the compiled search (as without numba)."""
+    saved = freefit.kernel
+    freefit.kernel = lambda: None
+    try:
+        yield
+    finally:
+        freefit.kernel = saved
+
+
+def warm() -> None:
+    """Compile (or load) the compiled search before timing it."""
+    if freefit.kernel() is not None:
+        freefit.fit_free([0, 2, 4], [Fraction(0), Fraction(1), Fraction(0)], Fraction(1, 4))
+
+
+def measure(seconds: int, on_samples: bool, compiled: bool = True) -> Measured:
     """Read, then import, a synthesised take of ``seconds``: CPU times and counts."""
+    warm()
     with tempfile.TemporaryDirectory() as tmp:
         path = synthesise(seconds, Path(tmp))
         start = time.process_time()
         read_recording(path)
         read = time.process_time() - start
-        start = time.process_time()
-        _, report = import_recording(path, "0.5%", on_samples=on_samples, workers=1)
-        return Measured(seconds, read, time.process_time() - start, report.samples,
-                        report.cps)
+        with contextlib.nullcontext() if compiled else python_search():
+            start = time.process_time()
+            _, report = import_recording(path, "0.5%", on_samples=on_samples, workers=1)
+            took = time.process_time() - start
+        return Measured(seconds, read, took, report.samples, report.cps)
 
 
-_SHORTEST: dict[bool, Measured] = {}
+def compile_times() -> tuple[float, float]:
+    """CPU seconds of a fresh process's first free-vertex fit: with an empty numba cache
+    (the compile) and again with the cache it left (the load)."""
+    code = ("import time; from fractions import Fraction as F; t = time.process_time(); "
+            "from fesinc.interop.freefit import fit_free; "
+            "fit_free([0, 2, 4], [F(0), F(1), F(0)], F(1, 4), use_kernel=True); "
+            "print(time.process_time() - t)")
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        cold, warm_ = (float(subprocess.run([sys.executable, "-c", code], env=env, check=True,
+                                            capture_output=True, text=True).stdout)
+                       for _ in range(2))
+    return cold, warm_
+
+
+_SHORTEST: dict[tuple[bool, bool], Measured] = {}
 
 
 def growth(m: Measured, base: Measured) -> float:
@@ -85,36 +128,48 @@ def growth(m: Measured, base: Measured) -> float:
 
 
 @pytest.mark.benchmark(group="import a Live Link Face take (CPU time)")
-@pytest.mark.parametrize("on_samples", [True, False], ids=["on-samples", "free"])
+@pytest.mark.parametrize(("on_samples", "compiled"), [(True, True), (False, True),
+                                                      (False, False)],
+                         ids=["on-samples", "free", "free-python"])
 @pytest.mark.parametrize("seconds", LENGTHS)
-def test_import_scale(benchmark: Any, seconds: int, on_samples: bool) -> None:
-    m = benchmark.pedantic(measure, (seconds, on_samples), rounds=1, iterations=1)
-    base = _SHORTEST.setdefault(on_samples, m)
+def test_import_scale(benchmark: Any, seconds: int, on_samples: bool, compiled: bool) -> None:
+    if compiled and not on_samples:
+        pytest.importorskip("numba")
+    m = benchmark.pedantic(measure, (seconds, on_samples, compiled), rounds=1, iterations=1)
+    base = _SHORTEST.setdefault((on_samples, compiled), m)
     benchmark.extra_info.update(
         take_seconds=seconds, samples=m.samples, cps=m.cps, read_cpu_s=round(m.read, 3),
         import_cpu_s=round(m.total, 3), cpu_per_take_second=round(m.per_take_second, 4),
         growth_vs_shortest=round(growth(m, base), 3), shortest=base.seconds)
-    print(f"\n{seconds} s, {'on samples' if on_samples else 'free'}: read {m.read:.2f} s, "
+    kind = "on samples" if on_samples else "free" if compiled else "free, Python search"
+    print(f"\n{seconds} s, {kind}: read {m.read:.2f} s, "
           f"import {m.total:.2f} s CPU ({m.per_take_second:.3f} s per take second, growth "
           f"{growth(m, base):.2f} vs {base.seconds} s), {m.samples} samples -> {m.cps} CPs")
     assert m.cps <= m.samples
 
 
 def table(lengths: tuple[int, ...]) -> str:
-    """The Markdown table of CPU times per take length, on samples and free."""
-    lines = ["| take | samples | read | import, on samples (CPs) | per take s | growth | "
-             "import, free vertices (CPs) | per take s | growth |",
-             "|---|---|---|---|---|---|---|---|---|"]
-    first: dict[bool, Measured] = {}
+    """The Markdown table of CPU times per take length: on samples, free vertices with
+    the compiled search and with the Python one (its ratio to the compiled, same run)."""
+    lines = ["| take | samples | read | on samples (CPs) | growth | free, compiled (CPs) | "
+             "per take s | growth | free, Python (CPs) | growth | Python / compiled |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    first: dict[str, Measured] = {}
     for secs in lengths:
-        on, free = measure(secs, True), measure(secs, False)
-        b_on, b_free = first.setdefault(True, on), first.setdefault(False, free)
-        lines.append(f"| {secs} s | {on.samples} | {on.read:.2f} s | {on.total:.2f} s "
-                     f"({on.cps}) | {on.per_take_second:.3f} s | {growth(on, b_on):.2f} | "
-                     f"{free.total:.2f} s ({free.cps}) | {free.per_take_second:.3f} s | "
-                     f"{growth(free, b_free):.2f} |")
+        runs = {"on": measure(secs, True), "fast": measure(secs, False),
+                "python": measure(secs, False, compiled=False)}
+        g = {k: growth(m, first.setdefault(k, m)) for k, m in runs.items()}
+        on, fast, py = runs["on"], runs["fast"], runs["python"]
+        lines.append(f"| {secs} s | {on.samples} | {fast.read:.2f} s | {on.total:.2f} s "
+                     f"({on.cps}) | {g['on']:.2f} | {fast.total:.2f} s ({fast.cps}) | "
+                     f"{fast.per_take_second:.3f} s | {g['fast']:.2f} | {py.total:.2f} s "
+                     f"({py.cps}) | {g['python']:.2f} | {py.total / fast.total:.1f}x |")
     return "\n".join(lines)
 
 
 if __name__ == "__main__":
     print(table(tuple(int(a) for a in sys.argv[1:]) or LENGTHS))
+    if freefit.kernel() is not None:
+        cold, loaded = compile_times()
+        print(f"\ncompiled search, fresh process: first compile {cold:.1f} s CPU, "
+              f"load from the cache {loaded:.2f} s CPU")

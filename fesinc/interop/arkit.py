@@ -122,7 +122,7 @@ def _cell(cell: str, seen: dict[str, Fraction], source: str, line: int,
 _PLAIN = re.compile(r"-?\d+(?:\.\d+)?(?:,-?\d+(?:\.\d+)?)*")
 
 
-def _decimals(cells: list[str]) -> tuple[Any, int] | None:
+def _decimals(cells: Sequence[str]) -> tuple[Any, int] | None:
     """A column of plain decimals (what the app writes) as exact int64 numerators over
     one power of ten, parsed by numpy; ``None`` for anything else (or too many digits,
     or beyond ±1e15), which the cell-by-cell reader handles."""
@@ -200,8 +200,9 @@ def parse_arkit(text: str, source: str = "<string>", name: str = "",
     at = np.asarray(frames, dtype=np.int64) - first
     tracks: list[Track] = []
     seen_values: dict[str, Fraction] = {}  # takes repeat values (0.0000000000): parse once
+    columns = list(zip(*(row for _, row in numbered[1:]), strict=True))
     for k, pname in channels:
-        cells = [row[k] for _, row in numbered[1:]]
+        cells = columns[k]
         scaled = _decimals(cells)
         run: Sequence[Sample]
         if scaled is not None:

@@ -40,23 +40,20 @@ _F = np.float64
 def _extreme(pu: Any, ps: Any, slot: int, n: int, d: float, i: int,
              sign: float) -> int:  # pragma: no cover - compiled
     """The vertex of polygon ``slot`` maximising ``sign * (u + s d)``, climbing from
-    vertex ``i``: a linear function on a convex polygon has no other local maximum, and
-    the extreme moves little from one frame to the next, so the climb is short."""
+    vertex ``i``: along a convex polygon a linear function rises to its maximum and falls
+    (plateaus at most: an edge parallel to its level lines, a repeated vertex), and the
+    extreme moves little from one frame to the next, so the climb is short."""
     if i >= n:
         i = 0
     fi = sign * (pu[slot, i] + ps[slot, i] * d)
-    while True:
-        j = i + 1 if i + 1 < n else 0
-        fj = sign * (pu[slot, j] + ps[slot, j] * d)
-        if fj > fi:
+    for step in (1, -1):  # forward while not lower, then backward (plateaus crossed)
+        for _ in range(n - 1):
+            j = (i + step) % n
+            fj = sign * (pu[slot, j] + ps[slot, j] * d)
+            if fj < fi:
+                break
             i, fi = j, fj
-            continue
-        j = i - 1 if i > 0 else n - 1
-        fj = sign * (pu[slot, j] + ps[slot, j] * d)
-        if fj > fi:
-            i, fi = j, fj
-            continue
-        return i
+    return i
 
 
 @njit(cache=True, inline="always")
@@ -312,12 +309,17 @@ def search(xs: Any, ys: Any, e: float, lo: float, hi: float, slack: float,
                 nslots += 1
             S[ns, S_SLOT] = slot
             u1, u2 = new_u1[q], new_u2[q]
-            poly_u[slot, 0], poly_s[slot, 0] = u1, -smax
-            poly_u[slot, 1], poly_s[slot, 1] = u2, -smax
-            poly_u[slot, 2], poly_s[slot, 2] = u2, smax
-            poly_u[slot, 3], poly_s[slot, 3] = u1, smax
-            poly_n[slot] = 4
-            hint[slot, 0], hint[slot, 1] = 0, 2
+            if u1 < u2:
+                poly_u[slot, 0], poly_s[slot, 0] = u1, -smax
+                poly_u[slot, 1], poly_s[slot, 1] = u2, -smax
+                poly_u[slot, 2], poly_s[slot, 2] = u2, smax
+                poly_u[slot, 3], poly_s[slot, 3] = u1, smax
+                poly_n[slot] = 4
+            else:  # one value: a segment (no repeated vertex, on which a climb would stop)
+                poly_u[slot, 0], poly_s[slot, 0] = u1, -smax
+                poly_u[slot, 1], poly_s[slot, 1] = u1, smax
+                poly_n[slot] = 2
+            hint[slot, 0], hint[slot, 1] = 0, 1
             live[nlive] = ns
             nlive += 1
             nw += 1
