@@ -236,17 +236,19 @@ def test_the_compiled_search_needs_as_many_points_as_the_python_one(
 
 
 def test_the_compiled_search_fits_the_real_take_itself() -> None:
-    """On a real take (15 s of it, every 15th channel) the compiled polylines pass the
-    exact check (no fallback), with the Python search's counts."""
+    """On a real take (15 s of every 15th channel, 60 s of one) the compiled polylines
+    pass the exact check (no fallback), with the Python search's counts."""
     pytest.importorskip("numba")
     from fesinc.interop.arkit import read_arkit
     from fesinc.interop.recording import ScaledRun
 
     rec = read_arkit(DATA / "livelinkface" / "alex_rom_4.csv")
     compiled = 0
-    for tr in rec.tracks[::15]:
+    # mouthClose over 60 s: a climb that stopped on a plateau once kept one CP too many
+    for tr, n in [*((tr, 450) for tr in rec.tracks[::15]),
+                  (next(tr for tr in rec.tracks if tr.name == "mouthClose"), 1800)]:
         assert isinstance(tr.runs[0], ScaledRun)
-        run = ScaledRun(tr.runs[0].frames[:450], tr.runs[0].nums[:450], tr.runs[0].den)
+        run = ScaledRun(tr.runs[0].frames[:n], tr.runs[0].nums[:n], tr.runs[0].den)
         lo, hi = min(tr.lo, run.extent()[0]), max(tr.hi, run.extent()[1])
         tol = (hi - lo) / 200
         fast = freefit._fit_compiled(freefit.kernel(), run.frames, run.nums, run.den, tol,
@@ -254,4 +256,4 @@ def test_the_compiled_search_fits_the_real_take_itself() -> None:
         python = freefit._fit_python(run.frames.tolist(), [v for _, v in run], tol, lo, hi)
         assert fast is None or len(fast.frames) == len(python.frames)
         compiled += fast is not None
-    assert compiled >= 4  # of 5
+    assert compiled >= 5  # of 6
