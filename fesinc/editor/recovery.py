@@ -6,7 +6,7 @@ file") to a :class:`RecoveryWriter`, which writes the latest one a short quiet m
 after the last change, in its own thread; a change made meanwhile replaces the one
 waiting. Quiet means no request either (:meth:`RecoveryWriter.activity`): the write
 holds the interpreter for its whole time, so during a drag's live previews it waits
-for the drag to end (at most :attr:`~RecoveryWriter.max_wait` seconds after the change).
+for the drag to end (at most ``max_wait`` seconds after the change, 5 by default).
 :meth:`RecoveryWriter.flush` waits until what was handed over is on disk (the server
 calls it when it stops).
 """
