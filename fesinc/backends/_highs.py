@@ -83,12 +83,18 @@ def lower(system: LinearSystem, fixed: Mapping[str, Fraction]) -> Lowered:
 
 def take_rows(indptr: Ints, indices: Ints, data: Floats, rows: Ints) -> tuple[Ints, Ints, Floats]:
     """The CSR matrix of the given rows (in that order)."""
+    new_ptr, pos = row_positions(indptr, rows)
+    return new_ptr, indices[pos], data[pos]
+
+
+def row_positions(indptr: Ints, rows: Ints) -> tuple[Ints, Ints]:
+    """The row pointers of the given rows (in that order, repeats allowed) taken out of a
+    CSR matrix, and where each of their entries is stored in it."""
     lengths = np.diff(indptr)[rows]
     new_ptr = np.zeros(len(rows) + 1, dtype=np.int64)
     np.cumsum(lengths, out=new_ptr[1:])
     starts = np.repeat(indptr[rows] - new_ptr[:-1], lengths)
-    pos = starts + np.arange(int(new_ptr[-1]), dtype=np.int64)
-    return new_ptr, indices[pos], data[pos]
+    return new_ptr, starts + np.arange(int(new_ptr[-1]), dtype=np.int64)
 
 
 def propagate(low: Lowered, rounds: int = 40) -> tuple[Floats, Floats]:

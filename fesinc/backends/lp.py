@@ -342,19 +342,18 @@ class _Model:
         rows_of = self.rid[order]
         owner, col = np.arange(k, dtype=np.int64), seeds.astype(np.int64)
         for _ in range(hops):  # the neighbourhood grows by the columns of its rows
-            ro, rows, _ = _expand(owner, col, vstart, rows_of, nrow)
-            co, cols, _ = _expand(ro, rows, self.ptr, self.idx, n)
+            ro, rows = _expand(owner, col, vstart, rows_of, nrow)
+            co, cols = _expand(ro, rows, self.ptr, self.idx, n)
             owner, col = _unique_pairs(np.concatenate([owner, co]),
                                        np.concatenate([col, cols]), n)
         hood = owner * n + col  # sorted: the copies' columns, copy by copy
-        ro, rows, _ = _expand(owner, col, vstart, rows_of, nrow)  # rows touching a hood
-        eo, ecol, pos = _expand(ro, rows, self.ptr, self.idx, n, unique=False)
-        at = np.minimum(np.searchsorted(hood, eo * n + ecol), len(hood) - 1)
-        inside = hood[at] == eo * n + ecol
-        lengths = self.ptr[rows + 1] - self.ptr[rows]
-        starts = np.zeros(len(rows), dtype=np.int64)
-        np.cumsum(lengths[:-1], out=starts[1:])
-        whole = np.minimum.reduceat(inside, starts) if len(rows) else np.zeros(0, dtype=bool)
+        ro, rows = _expand(owner, col, vstart, rows_of, nrow)  # rows touching a hood
+        eptr, pos = _highs.row_positions(self.ptr, rows)  # their entries, copy by copy
+        lengths = np.diff(eptr)
+        key = np.repeat(ro, lengths) * n + self.idx[pos]
+        at = np.minimum(np.searchsorted(hood, key), len(hood) - 1)
+        inside = hood[at] == key
+        whole = np.minimum.reduceat(inside, eptr[:-1]) if len(rows) else np.zeros(0, dtype=bool)
         entries = np.repeat(whole, lengths)
         ptr = np.zeros(int(whole.sum()) + 1, dtype=np.int64)
         np.cumsum(lengths[whole], out=ptr[1:])
@@ -371,20 +370,12 @@ class _Model:
         return out
 
 
-def _expand(owner: Ints, item: Ints, start: Ints, values: Ints, width: int, *,
-            unique: bool = True) -> tuple[Ints, Ints, Ints]:
-    """The pairs ``(owner, v)`` for every ``v`` in the CSR row ``item`` of ``start`` /
-    ``values``, with their positions in ``values``; sorted and deduplicated (``v`` below
-    ``width``) unless ``unique`` is false."""
-    lengths = start[item + 1] - start[item]
-    offsets = np.zeros(len(item), dtype=np.int64)
-    np.cumsum(lengths[:-1], out=offsets[1:])
-    pos = np.repeat(start[item] - offsets, lengths) + np.arange(int(lengths.sum()),
-                                                                 dtype=np.int64)
-    pairs = np.repeat(owner, lengths), values[pos]
-    if not unique:
-        return pairs[0], pairs[1], pos
-    return (*_unique_pairs(*pairs, width), pos)
+def _expand(owner: Ints, item: Ints, start: Ints, values: Ints, width: int,
+            ) -> tuple[Ints, Ints]:
+    """The distinct pairs ``(owner, v)`` for every ``v`` in the CSR row ``item`` of
+    ``start`` / ``values`` (``v`` below ``width``), sorted."""
+    ptr, pos = _highs.row_positions(start, item)
+    return _unique_pairs(np.repeat(owner, np.diff(ptr)), values[pos], width)
 
 
 def _unique_pairs(owner: Ints, item: Ints, width: int) -> tuple[Ints, Ints]:
