@@ -100,6 +100,16 @@ class _State:
     domains: Domains | None
 
 
+def _edit_since(before: _State | None, model: Model, backend: Backend) -> Edit | None:
+    """What changed in the rows from ``before`` to ``model``, when the backend is the same
+    (its certificates can be carried over), else ``None``."""
+    from fesinc.backends._update import edit_between
+
+    if before is None or before.backend is not backend:
+        return None
+    return edit_between(before.model.system, model.system)
+
+
 def _origins_conflict(system: LinearSystem, backend: Backend,
                       candidates: tuple[str, ...]) -> tuple[str, ...]:
     """Shrink an infeasible set of origins until dropping any one makes it feasible
@@ -313,11 +323,8 @@ class Session:
         """``model`` checked, with its domains, re-solved by its strategy. After an edit
         of ``before`` (same backend), only the rows the edit added and those of the
         values it changed can be broken: the re-solve checks those."""
-        from fesinc.backends._update import edit_between
-
-        edit = suspects = None
-        if before is not None and before.backend is backend:
-            edit = edit_between(before.model.system, model.system)
+        suspects = None
+        edit = _edit_since(before, model, backend)
         d = self._consistent(model, backend, what, before, edit)
         if edit is not None and before is not None:
             old, new = before.model.assignment(), model.assignment()
@@ -1169,13 +1176,9 @@ class Session:
         """``state`` with its domains again: carried over from the present state's
         certificates when the backend is the same (an undo is an edit like any other),
         else computed afresh. They are the domains it had: they are exact."""
-        from fesinc.backends._update import edit_between
-
         model, present = state.model, self._state
-        edit = (edit_between(present.model.system, model.system)
-                if present.backend is state.backend else None)
         domains = self._consistent(model, state.backend, "restoring the history", present,
-                                   edit)
+                                   _edit_since(present, model, state.backend))
         restored = replace(state, domains=domains)
         if self._saved is state:
             self._saved = restored
