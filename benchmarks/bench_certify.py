@@ -12,7 +12,6 @@
 
 from __future__ import annotations
 
-import statistics
 import sys
 import time
 from pathlib import Path
@@ -20,6 +19,8 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from _timing import median_seconds
 
 from fesinc.backends._certify import certify_domains
 from fesinc.backends.exact import ExactBackend
@@ -43,27 +44,17 @@ def _agree(system: LinearSystem) -> str:
     return f"{count} certificates verified"
 
 
-def _time(fn: object, repeat: int) -> float:
-    """Median CPU seconds of ``fn`` (CPU time: the figures hold on a shared machine)."""
-    times = []
-    for _ in range(repeat):
-        t = time.process_time()
-        fn()  # type: ignore[operator]
-        times.append(time.process_time() - t)
-    return statistics.median(times)
-
-
 def main(sizes: tuple[int, ...]) -> None:
     certify_domains(generate_scene(20).system, backend="lp")  # sympy and flint loaded once
     print(f"{'CPs':>5} {'vars':>6} {'plain lp':>10} {'certified':>10} {'ratio':>7} "
           f"{'exact':>9}  local/fallback  check")
     for n in sizes:
         system = generate_scene(n).system
-        plain = _time(lambda s=system: LpBackend().domains(s), 5)
+        plain = median_seconds(lambda s=system: LpBackend().domains(s), 5)
         t = time.process_time()
         got = certify_domains(system, backend="lp")
         certified = time.process_time() - t
-        exact = _time(lambda s=system: ExactBackend().domains(s), 1)
+        exact = median_seconds(lambda s=system: ExactBackend().domains(s), 1)
         note = _agree(system)
         print(f"{n:>5} {len(system.variables):>6} {plain:>9.3f}s {certified:>9.2f}s "
               f"{certified / plain:>6.1f}x {exact:>8.2f}s  {got.local}/{got.fallbacks}  {note}",

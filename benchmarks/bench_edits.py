@@ -40,6 +40,8 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from _timing import median_seconds
+
 from fesinc.backends.lp import LpBackend
 from fesinc.errors import InconsistentError
 from fesinc.model.animation import Model
@@ -72,21 +74,11 @@ def scene(kind: str, n: int) -> Model:
     return recording_scene(TAKE, RECORDING_SECONDS[n])
 
 
-def cpu_median(fn: Callable[[], object], repeat: int) -> float:
-    """Median CPU seconds of ``fn`` over ``repeat`` calls."""
-    times = []
-    for _ in range(repeat):
-        t = time.process_time()
-        fn()
-        times.append(time.process_time() - t)
-    return statistics.median(times)
-
-
 @cache
 def full_domains(kind: str, n: int, certify: bool = False) -> float:
     """CPU seconds of the full ``lp`` domains of the scene (median of 3; 1 run certified)."""
     system = scene(kind, n).system
-    return cpu_median(lambda: LpBackend().domains(system, certify=certify), 1 if certify else 3)
+    return median_seconds(lambda: LpBackend().domains(system, certify=certify), 1 if certify else 3)
 
 
 # --- the edits -------------------------------------------------------------------------------

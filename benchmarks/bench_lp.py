@@ -30,6 +30,8 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from _timing import median_seconds
+
 from fesinc.backends import _highs
 from fesinc.backends._highs import INF, Floats
 from fesinc.backends.lp import TOLERANCE, LpBackend
@@ -99,22 +101,14 @@ def test_domains(benchmark: object, n_cps: int, method: str) -> None:
         check_same(system, *result)
 
 
-def _median(fn: Callable[[], object], rounds: int) -> float:
-    times = []
-    for _ in range(rounds):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times)
-
-
 def main(sizes: tuple[int, ...] = SIZES) -> None:
     print(f"{'CPs':>6} {'vars':>6} {'rows':>6} {'lp (s)':>9} {'baseline (s)':>13} {'ratio':>7}")
     backend = LpBackend()
     for n in sizes:
         system = scene_system(n)
         backend.domains(system)
-        t_lp = _median(lambda s=system: backend.domains(s), 7)  # type: ignore[misc]
+        t_lp = median_seconds(lambda s=system: backend.domains(s),  # type: ignore[misc]
+                              7, time.perf_counter)
         times = []
         result = None
         for _ in range(1 if n >= 4000 else 3):
