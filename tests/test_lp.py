@@ -176,3 +176,33 @@ def test_conflict_in_a_generated_scene_is_irreducible() -> None:
     assert not is_feasible(system.only(conflict))
     for o in conflict:
         assert is_feasible(system.only(conflict - {o}))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_shrinking_the_loaded_lp_keeps_the_domains(seed: int, monkeypatch: pytest.MonkeyPatch,
+                                                   ) -> None:
+    """The per-bound rounds drop finished components from the loaded LP, starting the
+    smaller one from the basis restricted to it: never (share 0), as often as any
+    component finishes (share 1) or by default, the domains are the same."""
+    from fesinc.backends import lp
+
+    system = generate_scene(300, seed=seed).system
+    reloads = []
+    shrink = lp._Run.shrink
+
+    def counted(self: lp._Run, where: np.ndarray) -> None:
+        before = self.h
+        shrink(self, where)
+        reloads.append(self.h is not before)
+
+    monkeypatch.setattr(lp._Run, "shrink", counted)
+    got = {}
+    for share in (0.0, 1.0, lp._SHRINK):
+        monkeypatch.setattr(lp, "_SHRINK", share)
+        reloads.clear()
+        got[share] = LpBackend().domains(system).bounds
+        if share == 0.0:
+            assert not any(reloads)
+        if share == 1.0:
+            assert sum(reloads) >= 2  # the path under test was taken
+    assert got[0.0] == got[1.0] == got[lp._SHRINK]

@@ -65,6 +65,7 @@ from fesinc.model.numbers import simplest_near
 TOLERANCE = Fraction(1, 10**9)
 _CLOSE = 1e-10  # a witness this close to an outer bound attains it
 _FIXED = 1e-12  # outer bounds this close fix the variable
+_SHRINK = 0.75  # the loaded LP shrinks to the open components when they fit in this share
 
 
 @register("lp", default_rank=0)
@@ -315,7 +316,9 @@ class _Model:
         self.rid = _highs.row_ids(ptr)
         self.olo, self.ohi = olo, ohi
 
-    def highs(self, cols: Ints) -> Any:
+    def highs(self, cols: Ints) -> tuple[Any, Ints]:
+        """A HiGHS instance holding ``cols`` (whole components) and their rows, and which
+        rows those are."""
         local = np.full(len(self.olo), -1, dtype=np.int64)
         local[cols] = np.arange(len(cols), dtype=np.int64)
         inside = local[self.idx] >= 0
@@ -324,7 +327,7 @@ class _Model:
         h = _highs.new_highs()
         _highs.pass_model(h, self.olo[cols], self.ohi[cols], ip, local[ix], d, self.rlo[rows],
                           self.rhi[rows])
-        return h
+        return h, rows
 
     def relaxed_bounds(self, seeds: Ints, sign: float, hops: int) -> Floats:
         """Min (``sign=1``) or max of each seed column over its ``hops``-neighbourhood's rows.
@@ -429,11 +432,16 @@ def _solve_blocks(model: _Model, cols: Ints, comp: Ints, lo_res: Floats, hi_res:
             (res_lo if sign > 0 else res_hi)[pos[done]] = inner[pos[done]]
             opened[pos[done]] = False
     # one open bound per component per LP: separable objectives solve in one run
+    marked = np.zeros(int(comp.max()) + 1 if m else 0, dtype=bool)  # per component label
     while open_lo.any() or open_hi.any():
-        state.shrink(np.flatnonzero(np.isin(comp, comp[open_lo | open_hi])))
+        marked[:] = False
+        marked[comp[open_lo | open_hi]] = True
+        state.shrink(np.flatnonzero(marked[comp]))
         cost[:] = 0.0
         pick_lo = _first_per_component(open_lo, comp)
-        pick_hi = _first_per_component(open_hi & ~np.isin(comp, comp[pick_lo]), comp)
+        marked[:] = False
+        marked[comp[pick_lo]] = True
+        pick_hi = _first_per_component(open_hi & ~marked[comp], comp)
         cost[pick_lo] = 1.0
         cost[pick_hi] = -1.0
         x = state.solve(cost)
@@ -463,29 +471,45 @@ def _solve_blocks(model: _Model, cols: Ints, comp: Ints, lo_res: Floats, hi_res:
 class _Run:
     """The HiGHS model currently loaded: a subset ``where`` of the block columns.
 
-    It shrinks to the components still open once they fit in half the model, so
-    that late rounds do not pay for finished components.
+    It shrinks to the components still open once they fit in three quarters of the
+    model, so that late rounds do not pay for finished components (a run's fixed
+    cost grows with the model). The smaller model starts from the loaded model's
+    basis restricted to it: components share no row, so that basis is optimal for
+    the same objective, and the first run after a shrink pivots as little as before.
     """
 
     def __init__(self, model: _Model, cols: Ints) -> None:
         self.model = model
         self.cols = cols
         self.where = np.arange(0)
+        self.rows = np.arange(0)
+        self.cost = np.zeros(0)  # the loaded model's objective
         self.h: Any = None
 
     def start(self, where: Ints) -> Floats | None:
         self.where = where
-        self.h = self.model.highs(self.cols[where])
+        self.h, self.rows = self.model.highs(self.cols[where])
         status = _highs.run(self.h)
         if status == "infeasible":
             return None
         self.h.setOptionValue("simplex_strategy", 4)  # primal simplex after objective changes
-        self.idx = np.arange(len(where), dtype=np.int32)
+        self.cost = np.zeros(len(where))
         return _highs.values(self.h) if status == "optimal" else np.zeros(len(where))
 
     def shrink(self, where: Ints) -> None:
-        if 2 * len(where) <= len(self.where):
-            self.start(where)
+        if len(where) > _SHRINK * len(self.where):
+            return
+        basis = self.h.getBasis()
+        keep_cols = np.searchsorted(self.where, where)
+        h, rows = self.model.highs(self.cols[where])
+        keep_rows = np.searchsorted(self.rows, rows)
+        col_status, row_status = basis.col_status, basis.row_status
+        basis.col_status = [col_status[i] for i in keep_cols.tolist()]
+        basis.row_status = [row_status[i] for i in keep_rows.tolist()]
+        h.setBasis(basis)
+        h.setOptionValue("simplex_strategy", 4)
+        self.h, self.rows, self.where = h, rows, where
+        self.cost = np.zeros(len(where))
 
     def solve(self, cost: Floats, *, allow_unbounded: bool = False, dual: bool = False,
               ) -> Floats:
@@ -500,7 +524,11 @@ class _Run:
         warm-started simplex to verify, not an answer: HiGHS hot starts can report
         ``kUnbounded`` for a bounded objective (issue 17's rover networks).
         """
-        self.h.changeColsCost(len(self.where), self.idx, cost[self.where])
+        wanted = cost[self.where]
+        changed = np.flatnonzero(wanted != self.cost).astype(np.int32)
+        if len(changed):  # the one or two costs that change (a call's cost grows with it)
+            self.h.changeColsCost(len(changed), changed, wanted[changed])
+            self.cost = wanted
         if dual:
             self.h.setOptionValue("simplex_strategy", 1)
         status = _highs.run(self.h, doubt=("infeasible",) if allow_unbounded
