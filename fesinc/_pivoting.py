@@ -5,8 +5,8 @@ The package has two exact simplexes on the same tableau: the backend's
 (:class:`fesinc.strategies._tableau.LocalSimplex`, flint ``fmpq``, several times faster).
 :class:`Tableau` is their one definition of the choice of the entering variable, the
 ratio test, the move along an edge and the pivot. The code only combines numbers of the
-tableau with each other and with the integers 0, 1 and -1 (the zero a pivot fills in is
-made from the pivot's own coefficient), so any exact field type mixes with it.
+tableau with each other and with the integers 0, 1 and -1 (a zero is the difference of
+two of its numbers, never the integer 0), so any exact field type mixes with it.
 """
 
 from __future__ import annotations
@@ -59,13 +59,20 @@ class Tableau:
         lo, hi, beta, rows = self.lo, self.hi, self.beta, self.rows
         own = hi[j] if d > 0 else lo[j]
         step = None if own is None else abs(own - beta[j])
-        leave = -1
+        leave, up = -1, d > 0
         for r in self.cols[j]:
-            rate = rows[r][j] * d
-            bound = hi[r] if rate > 0 else lo[r]
+            a = rows[r][j]
+            bound = hi[r] if (a > 0) == up else lo[r]  # the end x_r moves towards
             if bound is None:
                 continue
-            s = (bound - beta[r]) / rate
+            gap = bound - beta[r]
+            if not gap:  # degenerate: no step at all (no division)
+                if step is None or step or (leave >= 0 and r < leave):
+                    step, leave = gap, r
+                continue
+            if step is not None and not step:
+                continue  # a step of zero is already found: only another zero ties it
+            s = gap / a if up else gap / -a
             if step is None or s < step or (s == step and leave >= 0 and r < leave):
                 step, leave = s, r
         return step, leave
@@ -101,7 +108,6 @@ class Tableau:
         rows, cols = self.rows, self.cols
         row = rows.pop(b)
         a = row.pop(j)
-        zero = a - a  # the number type's own zero: Fraction + int builds a Fraction first
         for k in row:
             cols[k].discard(b)
         cols[j].discard(b)
@@ -113,12 +119,15 @@ class Tableau:
             rrow = rows[r]
             f = rrow.pop(j)
             for k, c in new.items():
-                y = rrow.get(k, zero) + f * c
+                y = rrow.get(k)
+                if y is None:  # a new entry (a product of nonzeros: not zero)
+                    rrow[k] = f * c
+                    cols[k].add(r)
+                    continue
+                y += f * c
                 if y:
-                    if k not in rrow:
-                        cols[k].add(r)
                     rrow[k] = y
-                elif k in rrow:
+                else:
                     del rrow[k]
                     cols[k].discard(r)
         rows[j] = new

@@ -128,3 +128,26 @@ def test_drags_on_a_scene_equal_the_neighbourhood_walk(monkeypatch: pytest.Monke
                                domains=session.domains, suspects=targets).model
         session.move(cp, t=t, v=v)
         assert session.model.assignment() == expected.assignment()
+
+
+fractions = st.builds(F, st.integers(-40, 40), st.integers(1, 12))
+coefficients = fractions.filter(bool)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 3), coefficients), min_size=1, max_size=4,
+                unique_by=lambda term: term[0]),
+       st.none() | fractions, st.none() | fractions,
+       st.lists(fractions, min_size=4, max_size=4), st.booleans())
+def test_the_integer_row_check_is_the_rational_one(terms: list[tuple[int, Fraction]],
+                                                   lo: Fraction | None, hi: Fraction | None,
+                                                   x: list[Fraction], tight: bool) -> None:
+    """The exact look of the walk's row check (integers, cross-multiplied) says a row is
+    broken exactly when the row's own rational evaluation does, ends attained included."""
+    from fesinc.model.linear import LinearSystem, Row, Source
+
+    row = Row(tuple(terms), lo, hi, "r", Source.CONSTRAINT)
+    if tight:  # the value on an end: where the float look defers to the exact one
+        row = Row(row.terms, row.value(x), hi, "r", Source.CONSTRAINT)
+    graph = engine._Graph(LinearSystem(tuple(f"x{i}" for i in range(4)), (row,)))
+    assert engine._exactly_broken(graph.int_rows[0], x) == (row.violation(row.value(x)) > 0)

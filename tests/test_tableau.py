@@ -62,8 +62,8 @@ def test_each_answer_is_the_exact_domains_nearest_point(data: st.DataObject) -> 
         lo, hi = exact.domains(system, {f"x{i}": y for i, y in placed.items()})[f"x{g}"]
         assert lo is not None and hi is not None
         assert tab.closest(g, x) == clamp(x, lo, hi)
-        tab.hold(g)
         placed[g] = tab.value(g)
+        tab.hold(g)  # as the engine does: placed, then held (its column dropped)
         solution = {f"x{i}": tab.value(i) for i in range(n)}
         assert not evaluate(system, solution)
         assert all(solution[f"x{i}"] == y for i, y in placed.items())

@@ -26,6 +26,8 @@ from fesinc._pivoting import Num as Q
 from fesinc._pivoting import Tableau
 from fesinc.model.linear import LinearSystem
 
+QRow = tuple[tuple[tuple[int, Q], ...], Q | None, Q | None]  # terms, lo, hi in fmpq
+
 
 def _fmpq() -> Any:
     import flint
@@ -53,13 +55,18 @@ class LocalSimplex(Tableau):
         tableau; a variable's value may change afterwards only once it is in).
     free
         Whether a variable is still free (its held value proves nothing).
+    cache
+        The system's rows in ``fmpq``, filled as rows are first read (pass the same dict
+        to every tableau of one system: a drag then converts none of its rows again).
     """
 
     def __init__(self, system: LinearSystem, var_rows: Sequence[Sequence[int]],
                  row_vars: Sequence[Sequence[int]],
                  bounds: tuple[Sequence[Fraction | None], Sequence[Fraction | None]],
-                 values: Sequence[Fraction], free: Callable[[int], bool]) -> None:
+                 values: Sequence[Fraction], free: Callable[[int], bool],
+                 cache: dict[int, QRow] | None = None) -> None:
         self.q = _fmpq()
+        self.qrows: dict[int, QRow] = {} if cache is None else cache
         self.system = system
         self.var_rows, self.row_vars = var_rows, row_vars
         self.bounds = bounds
@@ -136,17 +143,29 @@ class LocalSimplex(Tableau):
 
     def _row(self, r: int) -> None:
         """Row ``r`` as a slack over the non-basic variables (basic ones substituted)."""
-        row = self.system.rows[r]
+        qrow = self.qrows.get(r)
+        if qrow is None:
+            row = self.system.rows[r]
+            qrow = self.qrows[r] = (tuple((g, self.q(c.numerator, c.denominator))
+                                          for g, c in row.terms),
+                                    self._of(row.lo), self._of(row.hi))
+        terms, lo, hi = qrow
         expr: dict[int, Q] = {}
         value = self.q(0)
-        for g, c in row.terms:
-            j = self._var(g)
-            qc = self.q(c.numerator, c.denominator)
+        for g, qc in terms:
+            j = self.local.get(g)
+            if j is None and not self.is_free(g):
+                value += qc * self.q(self.values[g].numerator, self.values[g].denominator)
+                continue  # placed, never in the ball: a constant, no column
+            if j is None:
+                j = self._var(g)
             value += qc * self.beta[j]
             basic = self.rows.get(j)
+            if basic is None and self._dead(j):
+                continue
             for k, a in (basic.items() if basic is not None else ((j, 1),)):
                 expr[k] = expr.get(k, 0) + qc * a
-        s = self._new(self._of(row.lo), self._of(row.hi), value, -1)
+        s = self._new(lo, hi, value, -1)
         self.rows[s] = expr = {k: a for k, a in expr.items() if a}
         for k in expr:
             self.cols[k].add(s)
@@ -191,6 +210,32 @@ class LocalSimplex(Tableau):
         """
         j = self.local[g]
         self.lo[j] = self.hi[j] = self.beta[j]
+        if j not in self.rows:
+            self._drop(j)
+
+    def _dead(self, j: int) -> bool:
+        """Whether tableau variable ``j`` can never move again: fixed (an equality's slack,
+        a held or placed variable) and not free, so no growth reopens it and no proof
+        asks for it."""
+        lo = self.lo[j]
+        return lo is not None and lo == self.hi[j] and (self.glob[j] < 0 or
+                                                        not self.is_free(self.glob[j]))
+
+    def _drop(self, j: int) -> None:
+        """Take non-basic ``j``'s column out of every row when it is dead: its value stays
+        in the assignment, and no pivot updates its coefficients any more (about a
+        quarter of a drag's pivoting work)."""
+        if not self._dead(j):
+            return
+        rows = self.rows
+        for r in self.cols[j]:
+            del rows[r][j]
+        self.cols[j] = set()
+
+    def _pivot(self, b: int, j: int) -> None:
+        """The shared pivot, then the leaving variable's column dropped when it is dead."""
+        super()._pivot(b, j)
+        self._drop(b)
 
     def closest(self, g: int, x: Fraction) -> Fraction:
         """The point nearest to ``x`` that ``g`` can take with every held variable that is

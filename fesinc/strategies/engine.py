@@ -58,7 +58,7 @@ from fesinc.errors import BackendFailedError, DeadEndError, InconsistentError
 from fesinc.model.animation import Model, Strategy
 from fesinc.model.linear import LinearSystem, Row, Source, evaluate
 from fesinc.model.numbers import fraction_text, simplest_between
-from fesinc.strategies._tableau import LocalSimplex
+from fesinc.strategies._tableau import LocalSimplex, QRow
 from fesinc.strategies.orders import carry_order, order_keys
 from fesinc.strategies.registry import ValueChoice, get_order, get_value
 from fesinc.strategies.values import clamp
@@ -117,6 +117,27 @@ class _Graph:
                             INF if r.hi is None else float(r.hi),
                             1.0 + sum(abs(float(e)) for e in (r.lo, r.hi) if e is not None))
                            for r in system.rows]
+        self.qrows: dict[int, QRow] = {}  # rows in fmpq, as local simplexes read them
+        # the rows in integers, for the exact look: coefficients as numerator/denominator
+        self.int_rows = [(tuple((i, c.numerator, c.denominator) for i, c in r.terms),
+                          None if r.lo is None else (r.lo.numerator, r.lo.denominator),
+                          None if r.hi is None else (r.hi.numerator, r.hi.denominator))
+                         for r in system.rows]
+
+
+def _exactly_broken(row: tuple[tuple[tuple[int, int, int], ...], tuple[int, int] | None,
+                               tuple[int, int] | None], x: list[Fraction]) -> bool:
+    """Whether the values ``x`` break the row, in integers: its sum as one numerator over a
+    positive denominator, compared with the ends by cross-multiplying (exact, and about
+    ten times faster than summing ``Fraction`` objects)."""
+    terms, lo, hi = row
+    n, d = 0, 1
+    for i, cn, cd in terms:
+        xi = x[i]
+        tn, td = cn * xi.numerator, cd * xi.denominator
+        n, d = n * td + tn * d, d * td
+    return (lo is not None and n * lo[1] < lo[0] * d) or \
+        (hi is not None and n * hi[1] > hi[0] * d)
 
 
 def _graph(system: LinearSystem) -> _Graph:
@@ -204,8 +225,7 @@ class _Placement:
             return True
         if lo + margin < value < hi - margin:
             return False
-        row = self.system.rows[r]
-        return row.violation(row.value(x)) > 0
+        return _exactly_broken(self.graph.int_rows[r], x)
 
     def place(self, i: int, x: Fraction) -> None:
         """Place ``i`` at ``x``, keeping the broken rows up to date."""
@@ -846,7 +866,7 @@ class _Walk:
         p = self.placement
         graph, prev = p.graph, p.previous
         tab = LocalSimplex(p.system, graph.var_rows, graph.row_vars, (graph.lo, graph.hi),
-                           p.tentative, p.free)
+                           p.tentative, p.free, graph.qrows)
         exact = self.oracle.exact  # the given domains: exact for the first target only
         T = p.tentative
         for i, x in self.targets.items():
@@ -857,8 +877,10 @@ class _Walk:
             if i in tab.local or any(p.broken(r, T) for r in graph.var_rows[i]):
                 T[i] = old  # the rest must move: the simplex finds how far it can go
                 x = tab.closest(i, x)
-                tab.hold(i)
-            p.put(i, x)
+                p.put(i, x)
+                tab.hold(i)  # placed, then held: its column leaves the tableau
+            else:
+                p.put(i, x)
         p.keys = keys = order_keys(self.model, self.strategy.order)
         loose = {g for g in tab.ball if p.free(g)}
         queued = {g for g in loose if tab.moved(g)}
