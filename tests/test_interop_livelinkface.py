@@ -60,6 +60,28 @@ def test_ten_seconds_of_the_take_fit_within_tolerance(head: Path, on_samples: bo
             assert by[name].cps <= {p.name: p for p in ons.parameters}[name].cps
 
 
+
+def test_the_compiled_fit_of_a_whole_take_runs_in_this_process(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """232 000 samples fit faster here than a pool of processes starts and loads the
+    compiled search, so none is started (the Python search still uses one)."""
+    pytest.importorskip("numba")
+    import concurrent.futures
+
+    from fesinc.interop import recording
+
+    rec = read_recording(TAKE)
+    assert sum(len(t.samples) for t in rec.tracks) > recording.PARALLEL_SAMPLES
+
+    def no_pool(*args: object, **kwargs: object) -> None:
+        raise AssertionError("a process pool was started")
+
+    monkeypatch.setattr(concurrent.futures, "ProcessPoolExecutor", no_pool)
+    _, report = to_model(rec, "0.5%")
+    assert report.cps < report.samples
+    with pytest.raises(AssertionError, match="pool"):
+        to_model(rec, "0.5%", on_samples=True)
+
 def _rows(frames: list[int], rate: int) -> str:
     lines = ["Timecode,BlendShapeCount,JawOpen"]
     for k, f in enumerate(frames):

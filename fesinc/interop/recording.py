@@ -22,7 +22,7 @@ from typing import Any, overload
 
 from fesinc.errors import ModelError
 from fesinc.interop.fit import fit_polyline
-from fesinc.interop.freefit import fit_free, fit_free_scaled
+from fesinc.interop.freefit import fit_free, fit_free_scaled, kernel
 from fesinc.model.animation import ControlPoint, Model, Parameter
 from fesinc.model.numbers import fraction_text, to_fraction
 
@@ -257,6 +257,10 @@ def fit_run(run: Sequence[Sample], err: Fraction, lo: Fraction, hi: Fraction,
 
 #: Recordings with more samples than this fit their tracks in parallel processes.
 PARALLEL_SAMPLES = 20_000
+#: The same with the compiled free-vertex search: it fits about 180 000 samples a CPU
+#: second, while each worker process pays about a second to load it, so a pool only
+#: pays on takes of well over ten minutes.
+PARALLEL_SAMPLES_COMPILED = 2_000_000
 
 TrackFit = tuple[list[list[tuple[int, Fraction]]], Fraction]
 
@@ -273,6 +277,11 @@ def fit_track(runs: Sequence[Sequence[Sample]], err: Fraction, lo: Fraction, hi:
     return out, worst
 
 
+def _parallel_from(on_samples: bool) -> int:
+    """The sample count from which a pool of processes pays (see the constants)."""
+    return PARALLEL_SAMPLES if on_samples or kernel() is None else PARALLEL_SAMPLES_COMPILED
+
+
 def _fit_all(jobs: list[tuple[tuple[Sequence[Sample], ...], Fraction, Fraction, Fraction]],
              on_samples: bool, workers: int | None,
              progress: Callable[[int, int], None] | None) -> list[TrackFit]:
@@ -284,7 +293,7 @@ def _fit_all(jobs: list[tuple[tuple[Sequence[Sample], ...], Fraction, Fraction, 
     n = workers if workers is not None else (os.cpu_count() or 1)
     n = min(n, total)
     results: list[TrackFit | None] = [None] * total
-    if n <= 1 or (workers is None and size < PARALLEL_SAMPLES):
+    if n <= 1 or (workers is None and size < _parallel_from(on_samples)):
         for k, (runs, err, lo, hi) in enumerate(jobs):
             results[k] = fit_track(runs, err, lo, hi, on_samples)
             if progress is not None:
@@ -312,7 +321,8 @@ def to_model(recording: Recording,
     By default CPs lie on the frame grid with any value in the parameter's range (the
     fewest possible); ``on_samples=True`` keeps every CP on a recorded sample. Tracks
     are fitted in ``workers`` processes (default: one per core once the recording has
-    :data:`PARALLEL_SAMPLES` samples); ``progress(done, total)`` is called per track.
+    :data:`PARALLEL_SAMPLES` samples, :data:`PARALLEL_SAMPLES_COMPILED` with the compiled
+    free-vertex search); ``progress(done, total)`` is called per track.
 
     The model has no user constraints; its CP times are frames ``/ fps`` (so the
     implicit ``min_gap = 1/fps`` holds), its duration the last frame's time (one frame
