@@ -111,8 +111,10 @@ class Tableau:
         for k in row:
             cols[k].discard(b)
         cols[j].discard(b)
-        new = {k: -c / a for k, c in row.items()}  # x_j = (x_b - sum a_k x_k) / a
-        new[b] = 1 / a
+        inv = 1 / a
+        minus = -inv
+        new = {k: c * minus for k, c in row.items()}  # x_j = (x_b - sum a_k x_k) / a
+        new[b] = inv
         users = cols.pop(j)
         cols[b] = {*users, j}
         for r in users:

@@ -152,23 +152,28 @@ class LocalSimplex(Tableau):
         terms, lo, hi = qrow
         expr: dict[int, Q] = {}
         value = self.q(0)
+        local, rows, beta = self.local, self.rows, self.beta
         for g, qc in terms:
-            j = self.local.get(g)
-            if j is None and not self.is_free(g):
-                value += qc * self.q(self.values[g].numerator, self.values[g].denominator)
-                continue  # placed, never in the ball: a constant, no column
+            j = local.get(g)
             if j is None:
+                if not self.is_free(g):
+                    x = self.values[g]
+                    value += qc * self.q(x.numerator, x.denominator)
+                    continue  # placed, never in the ball: a constant, no column
                 j = self._var(g)
-            value += qc * self.beta[j]
-            basic = self.rows.get(j)
-            if basic is None and self._dead(j):
+            value += qc * beta[j]
+            basic = rows.get(j)
+            if basic is None:
+                if not self._dead(j):
+                    expr[j] = expr.get(j, 0) + qc
                 continue
-            for k, a in (basic.items() if basic is not None else ((j, 1),)):
+            for k, a in basic.items():
                 expr[k] = expr.get(k, 0) + qc * a
         s = self._new(lo, hi, value, -1)
-        self.rows[s] = expr = {k: a for k, a in expr.items() if a}
+        rows[s] = expr = {k: a for k, a in expr.items() if a}
+        cols = self.cols
         for k in expr:
-            self.cols[k].add(s)
+            cols[k].add(s)
         self.added.add(r)
 
     def grow(self, g: int) -> None:
