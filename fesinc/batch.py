@@ -5,8 +5,10 @@ collects the results as they finish: one file's failure (a bad file, an inconsis
 model) is recorded as that file's error and never stops the others. Every output is
 written atomically by the worker that made it (:func:`fesinc.io.atomic.atomic_write`),
 so an output that exists is complete; a rerun skips a file whose outputs all exist and
-are newer than the input (idempotent) unless ``force``. The summary (each file's
-result or error) is written atomically to ``OUTDIR/batch-JOB.json``.
+are newer than the input and that the last summary records as done with the same
+options (idempotent) unless ``force``. The summary (the options, each file's result or
+error) is written atomically to ``OUTDIR/batch-JOB.json``, also when the batch is
+interrupted (with the files finished by then).
 
 Dask is imported only inside the functions that use it (``pip install fesinc[batch]``).
 Without a client, :func:`local_client` starts an in-process-managed local cluster.
@@ -23,7 +25,7 @@ import time
 import traceback
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -54,6 +56,7 @@ class Summary:
     outdir: str
     files: list[dict[str, Any]] = field(default_factory=list)
     seconds: float = 0.0
+    options: dict[str, Any] = field(default_factory=dict)
 
     @property
     def counts(self) -> dict[str, int]:
@@ -65,8 +68,8 @@ class Summary:
 
     def to_json(self) -> dict[str, Any]:
         """The summary as written to ``batch-JOB.json``: the job, the counts, each file."""
-        return {"job": self.job, "outdir": self.outdir, "seconds": round(self.seconds, 3),
-                **self.counts, "files": self.files}
+        return {"job": self.job, "outdir": self.outdir, "options": self.options,
+                "seconds": round(self.seconds, 3), **self.counts, "files": self.files}
 
 
 def outputs_for(job: str, path: Path, outdir: Path, options: Options) -> list[Path]:
@@ -85,6 +88,20 @@ def _up_to_date(path: Path, outputs: Sequence[Path]) -> bool:
         return all(o.stat().st_mtime >= source for o in outputs)
     except OSError:
         return False
+
+
+def _previous(summary: Path, options: dict[str, Any]) -> dict[Path, dict[str, Any]]:
+    """The entries of the last summary that were done with ``options``, by input path:
+    the files a rerun may skip (a summary that is missing, unreadable or made with other
+    options gives none, so changing ``--tolerance`` or ``--seed`` redoes every file)."""
+    try:
+        data = json.loads(summary.read_text(encoding="utf-8"))
+        if data.get("options") != options:
+            return {}
+        return {Path(e["file"]).resolve(): e for e in data["files"]
+                if e.get("status") in ("done", "skipped")}
+    except (OSError, ValueError, TypeError, KeyError, AttributeError):
+        return {}
 
 
 def run_job(job: str, path: str, outdir: str, options: Options) -> dict[str, Any]:
@@ -214,7 +231,10 @@ def run_batch(client: Client, job: str, paths: Sequence[str | os.PathLike[str]],
               on_result: Callable[[dict[str, Any]], None] | None = None) -> Summary:
     """Run ``job`` on every file of ``paths`` through ``client``; write the summary.
 
-    ``on_result`` is called with each file's entry as it finishes (a progress bar).
+    A file is skipped (unless ``force``) when the last summary records it as done with
+    the same ``options`` and its outputs are all newer than it; its entry keeps that
+    run's result. ``on_result`` is called with each file's entry as it finishes (a
+    progress bar).
     """
     as_completed = _distributed().as_completed
     opts = options if options is not None else Options()
@@ -223,33 +243,41 @@ def run_batch(client: Client, job: str, paths: Sequence[str | os.PathLike[str]],
     check_inputs(job, files, out, opts)
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
+    recorded = asdict(opts)
+    done_before = {} if force else _previous(out / f"batch-{job}.json", recorded)
     entries: dict[int, dict[str, Any]] = {}
     pending: dict[Any, int] = {}
     for k, p in enumerate(files):
         outs = outputs_for(job, p, out, opts)
-        if not force and _up_to_date(p, outs):
+        before = done_before.get(p.resolve())
+        if before is not None and _up_to_date(p, outs):
             entries[k] = {"file": str(p), "status": "skipped",
                           "outputs": [str(o) for o in outs]}
+            if "result" in before:  # the result of the run that made the outputs
+                entries[k]["result"] = before["result"]
             if on_result is not None:
                 on_result(entries[k])
             continue
         fut = client.submit(run_job, job, str(p.resolve()), str(out.resolve()), opts,
                             key=f"fesinc-{job}-{k}-{p.name}-{time.time_ns()}", pure=False)
         pending[fut] = k
-    for fut in as_completed(list(pending)):
-        k = pending[fut]
-        try:
-            entry = fut.result()
-        except Exception as exc:  # the worker died or the task could not run at all
-            entry = {"file": str(files[k]), "status": "failed",
-                     "error": f"the task failed on the cluster: {type(exc).__name__}: {exc}"}
-        entry["file"] = str(files[k])
-        entries[k] = entry
-        if on_result is not None:
-            on_result(entry)
-    summary = Summary(job, str(out), [entries[k] for k in range(len(files))],
-                      time.perf_counter() - start)
-    from fesinc.io.atomic import atomic_write
+    try:
+        for fut in as_completed(list(pending)):
+            k = pending[fut]
+            try:
+                entry = fut.result()
+            except Exception as exc:  # the worker died or the task could not run at all
+                entry = {"file": str(files[k]), "status": "failed", "error":
+                         f"the task failed on the cluster: {type(exc).__name__}: {exc}"}
+            entry["file"] = str(files[k])
+            entries[k] = entry
+            if on_result is not None:
+                on_result(entry)
+    finally:  # interrupted: the files finished so far still count for a rerun
+        summary = Summary(job, str(out), [entries[k] for k in sorted(entries)],
+                          time.perf_counter() - start, recorded)
+        from fesinc.io.atomic import atomic_write
 
-    atomic_write(out / f"batch-{job}.json", json.dumps(summary.to_json(), indent=2) + "\n")
+        atomic_write(out / f"batch-{job}.json",
+                     json.dumps(summary.to_json(), indent=2) + "\n")
     return summary

@@ -102,18 +102,54 @@ def test_import_on_the_cluster_records_the_broken_file_and_reruns_idempotently(
     files = {Path(str(f["file"])).name: f for f in summary["files"]}  # type: ignore[attr-defined]
     assert files["broken.fap"]["status"] == "failed"
     assert "broken.fap" in files["broken.fap"]["error"] and "line" in files["broken.fap"]["error"]
+    model_cps = {}
     for name in ("anger", "beg", "joy"):
         model = load(out / f"{name}.json")
         assert files[f"{name}.fap"]["result"]["cps"] == len(model.control_points)
+        model_cps[name] = model.control_points
     assert json.loads((out / "batch-import.json").read_text())["failed"] == 1
     assert not [p for p in out.iterdir() if p.name.startswith(".")]  # no temporary files left
     before = (out / "anger.json").stat().st_mtime_ns
     code, again = _batch("import", *paths, "-t", "2", "-o", str(out), "--scheduler", scheduler)
     assert (again["done"], again["skipped"], again["failed"]) == (0, 3, 1)
     assert (out / "anger.json").stat().st_mtime_ns == before
+    kept = {Path(str(f["file"])).name: f for f in again["files"]}  # type: ignore[attr-defined]
+    assert kept["anger.fap"]["result"] == files["anger.fap"]["result"]  # the run that made it
+    # another tolerance is another fit: nothing is skipped, and the summary says which
+    code, other = _batch("import", *paths, "-t", "3", "-o", str(out), "--scheduler", scheduler)
+    assert (other["done"], other["skipped"], other["failed"]) == (3, 0, 1)
+    assert json.loads((out / "batch-import.json").read_text())["options"]["tolerance"] == "3"
+    assert len(load(out / "anger.json").control_points) < len(model_cps["anger"])
+    code, back = _batch("import", *paths, "-t", "2", "-o", str(out), "--scheduler", scheduler)
+    assert (back["done"], back["skipped"], back["failed"]) == (3, 0, 1)  # made at 3, not 2
     code, forced = _batch("import", *paths, "-t", "2", "-o", str(out), "--scheduler", scheduler,
                           "--force")
     assert (forced["done"], forced["skipped"], forced["failed"]) == (3, 0, 1)
+
+
+def test_an_interrupted_batch_keeps_what_it_finished(scheduler: str, tmp_path: Path) -> None:
+    from distributed import Client
+
+    from fesinc.batch import Options, run_batch
+
+    inputs = []
+    for name in ("anger", "beg", "joy"):
+        shutil.copy(DATA / "fap-xface" / f"{name}.fap", tmp_path)
+        inputs.append(tmp_path / f"{name}.fap")
+    out = tmp_path / "out"
+
+    def stop(entry: dict[str, object]) -> None:
+        raise KeyboardInterrupt
+
+    with Client(scheduler, timeout=START_TIMEOUT) as client:
+        with pytest.raises(KeyboardInterrupt):
+            run_batch(client, "import", inputs, out, Options(tolerance="2"), on_result=stop)
+        written = json.loads((out / "batch-import.json").read_text())
+        assert written["done"] == 1 and len(written["files"]) == 1  # the one finished
+        first = written["files"][0]["file"]
+        again = run_batch(client, "import", inputs, out, Options(tolerance="2"))
+    assert again.counts == {"done": 2, "skipped": 1, "failed": 0}
+    assert [f["file"] for f in again.files if f["status"] == "skipped"] == [first]
 
 
 def test_check_domains_solve_variants_on_the_cluster(scheduler: str, tmp_path: Path) -> None:
