@@ -81,14 +81,15 @@ def _same(carried: Domains, fresh: Domains, system: LinearSystem) -> None:
     verify_certificates(system, carried.certificates, carried.bounds)
 
 
-@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(seed=st.integers(0, 10**6), size=st.sampled_from((24, 40, 60)))
-def test_carried_domains_equal_fresh_ones(seed: int, size: int) -> None:
+def _edits_carried(model: Model, seed: int, steps: int) -> None:
+    """``steps`` random edits from ``model``: after each, the system edited in place is the
+    one compiled afresh, and the carried domains equal the certified ``lp`` domains
+    computed afresh (every certificate verified), or the refusal's conflict is
+    infeasible and irreducible."""
     lp = get("lp")
-    model = generate_scene(size, seed=seed % 50)
     domains = lp.domains(model.system, certify=True)  # type: ignore[call-arg]
     rng = random.Random(seed)
-    for k in range(5):
+    for k in range(steps):
         edited = _edit(model, rng, k)
         system = recompile(edited, model)
         afresh = compile_model(edited)
@@ -108,6 +109,12 @@ def test_carried_domains_equal_fresh_ones(seed: int, size: int) -> None:
         _same(carried, fresh, system)
         edited.__dict__["system"] = system
         model, domains = edited, carried
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 10**6), size=st.sampled_from((24, 40, 60)))
+def test_carried_domains_equal_fresh_ones(seed: int, size: int) -> None:
+    _edits_carried(generate_scene(size, seed=seed % 50), seed, 5)
 
 
 def test_an_edit_that_changes_nothing_keeps_the_domains() -> None:
@@ -157,3 +164,51 @@ def test_the_session_refuses_from_the_carried_certificates_and_says_who_explaine
     assert s.domains is before and not s.can_undo
     edited = replace(s.model, constraints=(*s.model.constraints, never))
     _check_refusal(recompile(edited, s.model), refused.value.conflict)
+
+
+
+def _counting_vertex(mp: pytest.MonkeyPatch) -> list[int]:
+    """Count the witnesses ``_Update._vertex`` repairs (its answers that are not None)."""
+    from fesinc.backends import _update
+
+    used = [0]
+    found = _update._Update._vertex
+
+    def counted(self: _update._Update, *args: object) -> object:
+        out = found(self, *args)  # type: ignore[arg-type]
+        used[0] += out is not None
+        return out
+
+    mp.setattr(_update._Update, "_vertex", counted)
+    return used
+
+
+@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 10**6), size=st.sampled_from((60, 100)))
+def test_witnesses_repaired_on_chained_scenes_give_fresh_domains(seed: int, size: int) -> None:
+    """Edits of chained scenes (ratios: vertices that are no short decimals, so witnesses
+    are repaired from the tight rows of their neighbourhood alone, ``_Update._vertex``):
+    the carried domains equal those computed afresh, every certificate verified."""
+    from fesinc.testing.scenes import generate_chain_scene
+
+    _edits_carried(generate_chain_scene(size, seed=seed % 20), seed, 3)
+
+
+def test_a_freeze_on_a_chain_repairs_witnesses_from_their_neighbourhood() -> None:
+    """Freezing a CP of a chained scene takes the neighbourhood-vertex repair (the path
+    the test above exercises) and gives the domains computed afresh."""
+    from fesinc.testing.scenes import generate_chain_scene
+
+    lp = get("lp")
+    model = generate_chain_scene(100)
+    domains = lp.domains(model.system, certify=True)  # type: ignore[call-arg]
+    edited = replace(model, frozen=(*model.frozen, model.control_points[10].id))
+    system = recompile(edited, model)
+    edit = edit_between(model.system, system)
+    assert edit is not None
+    with pytest.MonkeyPatch.context() as mp:
+        used = _counting_vertex(mp)
+        carried = updated_domains(domains, system, edit, backend="lp")
+    assert used[0] > 0
+    assert carried is not None
+    _same(carried, lp.domains(system, certify=True), system)  # type: ignore[call-arg]

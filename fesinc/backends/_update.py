@@ -45,6 +45,7 @@ from fesinc.model.linear import LinearSystem, Row, Source
 
 RADII: tuple[int | None, ...] = (1, 2, 4, 8, None)  # neighbourhood growth; None: the component
 OPEN_RADII: tuple[int | None, ...] = (1, 8, None)  # the same, for the ends certified again
+SNAPPED = 1e-6  # a row this close (per unit of its coefficients) to an end is tight there
 EXACT_REFUTATION = 400  # rows up to which a conflict's Farkas certificate is found exactly
 
 EndKey = tuple[int, int]  # (variable index, +1 upper / -1 lower)
@@ -303,16 +304,20 @@ class _Update:
         has a solution with its border held, pushing each variable of ``keep`` towards
         its side (+1 up, -1 down: where its end was); a witness derived from ``w``,
         verified. None: no neighbourhood has one. With ``proven``, an infeasible outer
-        relaxation or component raises :class:`Refused` instead. The search starts at
-        the radius the last repair needed (one edit's repairs need alike)."""
+        relaxation or component raises :class:`Refused` instead. The witnesses' repairs
+        start at the radius the last of them needed (one edit's repairs need alike), one
+        below it after a repair that needed no more than where it started (most need
+        less than the few that reach far); the base point's starts at the smallest."""
         values = w.full()
         broken = np.array(sorted(self.checker.violations(w)), dtype=np.int64)
         seeds = self.g.vars_of(broken).tolist()
-        for at in range(self._start, len(RADII)):
+        first = self._start if proven is None else 0
+        for at in range(first, len(RADII)):
             ball, whole = self.g.hood(seeds, RADII[at])
             found = self._solution(ball, keep, w, values)
             if found is not None:
-                self._start = at
+                if proven is None:
+                    self._start = max(0, at - 1) if at == first else at
                 return found
             if proven is None:
                 if whole:
@@ -496,9 +501,13 @@ class _Update:
             return None
         cols, x = found
         names = [self.names[j] for j in cols]
-        quick = _derived(w, values, dict(zip(names, _rationalize(x), strict=True)))
+        point = dict(zip(names, _rationalize(x), strict=True))
+        quick = _derived(w, values, point)
         if self.holds(quick):
             return quick
+        vertex = self._vertex(ball, cols, x, point, w, values)
+        if vertex is not None:
+            return vertex
         inner = local(self.g, ball, fixed={b: values[self.names[b]] for b in self._border(ball)})
         try:
             exact = exact_witness(inner.system, {}, x, backend=self.backend)
@@ -511,6 +520,54 @@ class _Update:
                                          "the exact simplex finds infeasible") from None
             exact = {n: Fraction(v) for n, v in res.witness.items()}
         return _derived(w, values, exact)
+
+    def _vertex(self, ball: set[int], cols: Ints, x: Floats, point: dict[str, Fraction],
+                w: Witness, values: Mapping[str, Fraction]) -> Witness | None:
+        """The exact vertex behind the float optimum ``x`` (over ``cols``), found on the
+        neighbourhood's rows alone: the rows touching ``ball`` that ``x`` nearly meets as
+        equalities (and the border's held values) solved in rationals, the other
+        unknowns kept at ``point``; the result as a witness derived from ``w`` when the
+        checker accepts it (it checks the rows its changes touch), else None."""
+        from fesinc.linalg import solve
+
+        csr = self.new.csr
+        rows = self.g.rows_of(ball)
+        at = np.full(len(self.names), -1, dtype=np.int64)
+        at[cols] = np.arange(len(cols))
+        ptr, idx, data = _highs.take_rows(csr.indptr, csr.indices, csr.data, rows)
+        where = at[idx]
+        if np.any(where < 0):  # a row reaching past the optimum's columns: not this system
+            return None
+        owner = np.repeat(np.arange(len(rows)), np.diff(ptr))
+        act = np.bincount(owner, weights=data * x[where], minlength=len(rows))
+        size = np.bincount(owner, weights=np.abs(data), minlength=len(rows))
+        near = SNAPPED * np.maximum(1.0, size)  # as lp's repair: the snapping error
+        lo, hi = csr.lo[rows], csr.hi[rows]
+        tight_lo = np.abs(act - lo) <= near
+        tight_hi = ~tight_lo & (np.abs(act - hi) <= near)
+        system_rows = self.new.rows
+        eqs: list[dict[int, Fraction]] = []
+        rhs: list[Fraction] = []
+        for k, low_end in zip(rows[tight_lo | tight_hi].tolist(),
+                              tight_lo[tight_lo | tight_hi].tolist(), strict=True):
+            row = system_rows[k]
+            end = row.lo if low_end else row.hi
+            assert end is not None
+            eqs.append(dict(row.terms))
+            rhs.append(end)
+        one = Fraction(1)
+        for j in cols.tolist():
+            if j not in ball:  # the border, held
+                eqs.append({j: one})
+                rhs.append(values[self.names[j]])
+        default = {j: point[self.names[j]] for j in cols.tolist()}
+        solved = solve(eqs, rhs, default)
+        if solved is None:
+            return None
+        exact = {self.names[j]: v for j, v in solved.items() if j in ball}
+        found = _derived(w, values, {**{self.names[j]: point[self.names[j]]
+                                        for j in cols.tolist() if j in ball}, **exact})
+        return found if self.holds(found) else None
 
     def _float_optimum(self, ball: set[int], push: Mapping[int, int],
                        values: Mapping[str, Fraction]) -> tuple[Ints, Floats] | None:
