@@ -15,7 +15,7 @@ import typer
 from fesinc.cli_support import JsonOption, note, print_json
 
 PathsArgument = Annotated[list[Path], typer.Argument(
-    help="The input files.", metavar="PATHS...", show_default=False)]
+    help="The input files.", metavar="PATH", show_default=False)]
 OutdirOption = Annotated[Path, typer.Option(
     "-o", "--out", metavar="OUTDIR", show_default=False,
     help="The folder for the outputs and the summary batch-JOB.json.")]
@@ -26,7 +26,8 @@ WorkersOption = Annotated[int | None, typer.Option(
     "--workers", metavar="N", show_default=False,
     help="Worker processes of the local cluster; default: the cores (up to 8).")]
 ForceOption = Annotated[bool, typer.Option(
-    "--force", help="Redo files whose outputs already exist and are newer than them.")]
+    "--force", help="Redo every file, also those the last summary records as done with "
+                    "these options (a rerun skips them otherwise).")]
 BackendOption = Annotated[str | None, typer.Option(
     "--backend", "-b", metavar="NAME", show_default=False,
     help="The backend for check/domains/solve/variants; default: the configured one.")]

@@ -109,13 +109,14 @@ def test_export_gltf_into_a_user_model(tmp_path: Path) -> None:
     (["export", "{MODEL}", "-o", "x.bin"], "cannot tell the format"),
     (["export", "{MODEL}", "-o", "x.csv", "--format", "bvh"], "unknown format 'bvh'"),
     (["export", "{MODEL}", "-o", "x.csv", "--format", "usd"], "a USD file ends in"),
-    (["export", "{MODEL}", "-o", "x.usda", "--fps", "30"], "--fps does not apply to usd"),
+    (["export", "{MODEL}", "-o", "x.usda", "--fps", "30"], "--fps: does not apply to usd"),
+    (["export", "{MODEL}", "-o", "x.vrma", "--mapping", "{BAD}"], "not a JSON mapping"),
     (["export", "{MODEL}", "-o", "x.csv", "--pointer"], "--pointer applies to the gltf"),
     (["export", "{MODEL}", "-o", "x.glb", "--mapping", "m.json"], "--mapping applies to"),
     (["export", "{MODEL}", "-o", "x.vrma", "--mapping", "nothere.json"], "cannot read"),
     (["import", "{BEG}", "--format", "bvh"], "unknown format 'bvh'"),
     (["export", "{MODEL}", "-o", "x.csv", "--model", "f.glb"], "--model applies to the gltf"),
-    (["export", "{MODEL}", "-o", "x.glb", "--fps", "30"], "--fps does not apply to gltf"),
+    (["export", "{MODEL}", "-o", "x.glb", "--fps", "30"], "--fps: does not apply to gltf"),
     (["export", "{MODEL}", "-o", "x.csv", "--fps", "-3"], "--fps: must be positive"),
     (["export", "{MODEL}", "-o", "x.fap"], "no parameter maps to a FAP"),
     (["export", "{MODEL}", "-o", "x.glb", "--model", "{BAD}"], "not a glTF"),
@@ -133,7 +134,19 @@ def test_errors_are_one_line(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, ar
         args = [a.replace(key, value) for a in args]
     line = _error(*args)
     assert what in line
-    assert not (tmp_path / "x.fap").exists()  # nothing half-written
+    # nothing half-written, no temporary file left
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.fap", "m.json"]
+
+
+@pytest.mark.parametrize("name", ["x.usda", "x.usdc", "x.vrma", "x.glb"])
+def test_a_folder_that_takes_no_file_is_one_line(tmp_path: Path, name: str) -> None:
+    if not Path("/proc/self").is_dir():
+        pytest.skip("needs /proc (a folder no one may create files in)")
+    model = tmp_path / "m.json"
+    model.write_text(json.dumps({"fesinc": 1, "duration": 1, "control_points": [],
+                                 "parameters": [{"name": "s", "range": [0, 1], "neutral": 0}]}))
+    line = _error("export", str(model), "-o", f"/proc/{name}")
+    assert line.startswith(f"error: /proc/{name}: cannot write: ") and "pxr" not in line
 
 
 def test_register_on_a_plain_typer_app(tmp_path: Path) -> None:

@@ -253,8 +253,8 @@ def register(app: typer.Typer) -> None:
         if mapping is not None and kind != "vrma":
             raise FormatError("--mapping applies to the vrma format only", path="--mapping")
         if rate is not None and kind in ("gltf", "usd", "vrma"):
-            raise FormatError(f"--fps does not apply to {kind} (its keyframes are the CP "
-                              "times)", path="--fps")
+            raise FormatError(f"does not apply to {kind} (its keyframes are the CP times)",
+                              path="--fps")
         output_path(out)
         model = load_model(file)
         summary: dict[str, Any] = {"output": str(out), "format": kind}

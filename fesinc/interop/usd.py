@@ -81,6 +81,7 @@ def write_usd(model: Model, path: str | os.PathLike[str]) -> int:
     folder.mkdir(parents=True, exist_ok=True)
     tmp = folder / f".{target.stem}.{os.getpid()}.{secrets.token_hex(4)}{suffix}"
     try:
+        tmp.open("xb").close()  # a folder we may not write to: the OS's one-line reason
         stage = Usd.Stage.CreateNew(str(tmp))
         stage.SetTimeCodesPerSecond(fps)
         stage.SetFramesPerSecond(fps)
