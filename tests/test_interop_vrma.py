@@ -52,6 +52,7 @@ def test_expression_tracks_read_back_to_the_control_points(take: object, tmp_pat
     assert chosen["eyeBlinkLeft"] == ("preset", "blinkLeft") and chosen["jawOpen"] == (
         "preset", "aa")
     assert chosen["mouthSmileLeft"] == ("custom", "mouthSmileLeft")
+    assert (chosen["mouthPucker"], chosen["mouthFunnel"]) == (("preset", "ou"), ("preset", "oh"))
     assert not set(ROTATIONS) & set(chosen)  # head and eye rotations are bones, not faces
     doc = pygltflib.GLTF2().load_binary(str(tmp_path / "take.vrma"))  # a GLB by another name
     ext = doc.extensions[EXTENSION]

@@ -8,7 +8,8 @@ presets (``happy``, ``aa``, ``blinkLeft``, ...) or custom ones by name.
 
 Mapping parameters to expressions (:func:`expression_map`): a parameter named like a
 preset is that preset; the ARKit names with a one-to-one preset map to it
-(:data:`ARKIT_PRESETS`: ``eyeBlinkLeft`` -> ``blinkLeft``, ``jawOpen`` -> ``aa``, ...);
+(:data:`ARKIT_PRESETS`: ``eyeBlinkLeft`` -> ``blinkLeft``, ``jawOpen`` -> ``aa``,
+``mouthPucker`` -> ``ou``, ``mouthFunnel`` -> ``oh``);
 the nine ARKit head and eye rotations are left out (a VRM animation moves those as
 humanoid bones, not expressions); every other parameter becomes a custom expression of
 its own name. A mapping file
@@ -33,9 +34,11 @@ EXTENSION = "VRMC_vrm_animation"
 PRESETS = ("happy", "angry", "sad", "relaxed", "surprised", "aa", "ih", "ou", "ee", "oh",
            "blink", "blinkLeft", "blinkRight", "lookUp", "lookDown", "lookLeft", "lookRight",
            "neutral")
-#: ARKit blendshapes with a one-to-one VRM preset.
+#: ARKit blendshapes with a one-to-one VRM preset. ARKit's ``mouthPucker`` closes the lips
+#: narrowed and pushed forward, the vowel u (VRM ``ou``); ``mouthFunnel`` rounds them
+#: open, the vowel o (VRM ``oh``).
 ARKIT_PRESETS = {"eyeBlinkLeft": "blinkLeft", "eyeBlinkRight": "blinkRight", "jawOpen": "aa",
-                 "mouthFunnel": "ou", "mouthPucker": "oh"}
+                 "mouthPucker": "ou", "mouthFunnel": "oh"}
 
 
 def _read_mapping(path: str | os.PathLike[str], model: Model) -> dict[str, str | None]:
