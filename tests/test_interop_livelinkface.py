@@ -104,3 +104,13 @@ def test_timecodes_stepping_by_two_keep_the_rate_and_the_spacing() -> None:
 
     with pytest.raises(FormatError, match="not below the frame rate 30"):
         parse_arkit(_rows(frames, 60), fps=30)
+
+
+@pytest.mark.parametrize(("rate", "step"), [(60, 12), (60, 2), (50, 2), (30, 3), (24, 1),
+                                            (120, 4), (25, 5)])
+def test_the_rate_is_the_one_that_keeps_the_step_across_seconds(rate: int, step: int) -> None:
+    frames = list(range(step, 4 * rate, step))  # rows every STEP frames, over 4 seconds
+    rec = parse_arkit(_rows(frames, rate))
+    assert rec.fps == rate, (rate, step)
+    spacing = {b - a for a, b in itertools.pairwise(f for f, _ in rec.tracks[0].samples)}
+    assert spacing == {step}

@@ -15,9 +15,10 @@ then one number per column.
 - Any other column is not imported and is named in the report's notes.
 - Times: the timecode is read as a frame count, ``((HH*60 + MM)*60 + SS)*fps + FF``
   (the sub-frame phase is dropped: one row is one frame), relative to the first row.
-  ``fps`` is given by the caller (``fesinc import --fps``) or inferred: the smallest
-  usual rate (24, 25, 30, 48, 50, 60, 120) above every ``FF`` seen, 60 (the app's
-  default) when the take is too short to show one.
+  ``fps`` is given by the caller (``fesinc import --fps``) or inferred: of the usual
+  rates (24, 25, 30, 48, 50, 60, 120) above every ``FF`` seen, the one under which the
+  rows' frame steps are most regular (the smallest of equals), 60 (the app's default)
+  when the take is too short to show a second's wrap.
 """
 
 from __future__ import annotations
@@ -224,12 +225,22 @@ def parse_arkit(text: str, source: str = "<string>", name: str = "",
 
 
 def _infer_fps(stamps: list[tuple[int, tuple[int, int, int, int]]]) -> int:
-    seconds = {(h, m, s) for _, (h, m, s, _ff) in stamps}
-    top = max(ff for _, (_h, _m, _s, ff) in stamps)
-    rate = next((r for r in USUAL_RATES if r > top), top + 1)
-    if len(seconds) < 2:  # no wrap seen: cannot tell
-        return max(DEFAULT_FPS, rate)
-    return rate
+    """The timecodes' rate: of the usual rates above every ``FF``, the one whose frames
+    step most regularly across the seconds' wraps (rows every 12th frame of a 60-fps
+    timecode never show an ``FF`` above 48, which 50 fps would also allow, but only 60
+    keeps the step at 12 where the second wraps); the smallest of equals."""
+    codes = np.asarray([tc for _, tc in stamps], dtype=np.int64)
+    seconds = (codes[:, 0] * 60 + codes[:, 1]) * 60 + codes[:, 2]
+    top = int(codes[:, 3].max())
+    candidates = [r for r in USUAL_RATES if r > top] or [top + 1]
+    if len(np.unique(seconds)) < 2:  # no wrap seen: cannot tell
+        return max(DEFAULT_FPS, candidates[0])
+
+    def regular(rate: int) -> int:
+        steps = np.diff(seconds * rate + codes[:, 3])
+        return int(np.unique(steps, return_counts=True)[1].max()) if len(steps) else 0
+
+    return max(candidates, key=lambda r: (regular(r), -r))
 
 
 def _range(pname: str) -> tuple[Fraction, Fraction]:
