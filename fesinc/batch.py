@@ -132,7 +132,10 @@ def _work(job: str, src: Path, outs: Sequence[Path], options: Options,
     if job == "import":
         from fesinc.interop import import_recording
 
-        model, report = import_recording(src, options.tolerance, on_samples=options.on_samples)
+        # one process per task: a Dask worker is daemonic and may start no pool of its
+        # own (the cluster's workers are the parallelism)
+        model, report = import_recording(src, options.tolerance, on_samples=options.on_samples,
+                                         workers=1)
         write(outs[0], dumps(model))
         return {"samples": report.samples, "cps": report.cps,
                 "max_error": str(report.max_error), "parameters": len(report.parameters)}

@@ -127,6 +127,22 @@ def test_import_on_the_cluster_records_the_broken_file_and_reruns_idempotently(
     assert (forced["done"], forced["skipped"], forced["failed"]) == (3, 0, 1)
 
 
+def test_a_take_large_enough_for_a_process_pool_imports_on_a_worker(
+        scheduler: str, tmp_path: Path) -> None:
+    """A Dask worker is a daemonic process, which may start no processes of its own: a
+    take above recording.PARALLEL_SAMPLES must be fitted in the worker itself."""
+    from fesinc.interop import recording
+
+    lines = (DATA / "livelinkface" / "alex_rom_4.csv").read_text(encoding="utf-8").splitlines()
+    rows = recording.PARALLEL_SAMPLES // 61 + 10  # just above the pool's threshold
+    take = tmp_path / "take.csv"
+    take.write_text("\n".join(lines[: rows + 1]) + "\n", encoding="utf-8")
+    code, summary = _batch("import", str(take), "--on-samples", "-o", str(tmp_path / "out"),
+                           "--scheduler", scheduler)
+    assert code == 0 and summary["done"] == 1, summary
+    assert load(tmp_path / "out" / "take.json").control_points
+
+
 def test_an_interrupted_batch_keeps_what_it_finished(scheduler: str, tmp_path: Path) -> None:
     from distributed import Client
 
