@@ -31,17 +31,31 @@ def _inputs(folder: Path) -> list[Path]:
     return out
 
 
-def throughput(workers: int) -> float:
-    """Files per second for one forced batch import (cluster start not counted)."""
+def _workers_cpu(client: Any) -> float:
+    """The CPU seconds the cluster's worker processes have used so far, summed."""
+    return float(sum(client.run(time.process_time).values()))
+
+
+def measure(workers: int) -> tuple[float, float]:
+    """One forced batch import (cluster start not counted): files per wall second, and
+    the workers' CPU seconds per file (wall time on a shared machine says as much about
+    the neighbours as about fesinc; the CPU per file shows what the work itself cost)."""
     with tempfile.TemporaryDirectory() as tmp, local_client(workers) as client:
         files = _inputs(Path(tmp))
         client.run(lambda: __import__("fesinc.interop.freefit"))  # warm the workers
+        cpu = _workers_cpu(client)
         start = time.perf_counter()
         summary = run_batch(client, "import", files, Path(tmp) / "out",
                             Options(tolerance="2"), force=True)
         took = time.perf_counter() - start
+        cpu = _workers_cpu(client) - cpu
         assert summary.counts["done"] == len(files)
-        return len(files) / took
+        return len(files) / took, cpu / len(files)
+
+
+def throughput(workers: int) -> float:
+    """Files per second for one forced batch import (cluster start not counted)."""
+    return measure(workers)[0]
 
 
 @pytest.mark.benchmark(group="batch import, local cluster")
@@ -54,4 +68,6 @@ def test_batch_throughput(benchmark: Any, workers: int) -> None:
 
 if __name__ == "__main__":
     for n in (1, 2):
-        print(f"{n} worker(s): {throughput(n):.2f} files/s ({COPIES * 8} Xface files, 2 FAPU)")
+        rate, per_file = measure(n)
+        print(f"{n} worker(s): {rate:.2f} files/s, {per_file:.2f} s worker CPU a file "
+              f"({COPIES * 8} Xface files, 2 FAPU)")
