@@ -62,6 +62,7 @@ class ExactRows:
         lengths = np.diff(self.indptr)
         self.has_lo, self.has_hi = csr.lo > -np.inf, csr.hi < np.inf
         self.row_index = {id(row): k for k, row in enumerate(rows)}
+        self._terms: dict[int, list[tuple[int, Any]]] = {}
         # the row of ``previous`` each row is (-1: a new row), when built from one
         self.source = np.full(len(rows), -1, dtype=np.int64)
         if previous is not None and previous.system.variables == system.variables:
@@ -113,6 +114,16 @@ class ExactRows:
     def q(self, x: Fraction) -> Any:
         """``x`` as an element of sympy's exact rational field ``QQ``."""
         return self.QQ(x.numerator, x.denominator)
+
+    def terms(self, k: int) -> list[tuple[int, Any]]:
+        """Row ``k``'s terms as ``(variable, QQ coefficient)`` pairs, taken out of the
+        arrays once per row (a proof names the same rows again and again)."""
+        got = self._terms.get(k)
+        if got is None:
+            start, stop = int(self.indptr[k]), int(self.indptr[k + 1])
+            got = self._terms[k] = list(zip(self.indices[start:stop].tolist(),
+                                            self.coef[start:stop].tolist(), strict=True))
+        return got
 
     def values(self, assignment: Iterable[Fraction]) -> Any:
         """An assignment (in variable order) as an object array of ``QQ`` values."""
@@ -289,31 +300,38 @@ class Checker:
 
     def _combination(self, steps: tuple[ProofStep, ...]) -> tuple[dict[int, Any], Any]:
         """The steps' combined terms (zero coefficients dropped) and bounds, checked step by
-        step: rows of the model, multipliers >= 0, finite sides."""
+        step: rows of the model, multipliers >= 0, finite sides.
+
+        Exact in ``QQ`` (flint's ``fmpq``); the model's own rows come converted once
+        (:meth:`ExactRows.terms`), so a step costs a few exact products.
+        """
         combo: dict[int, Any] = {}
         total = self.QQ(0)
         ex = self.exact
         rows = self.system.rows
+        make = self.QQ.dtype
         for k, step in enumerate(steps):
             row = step.row
-            if step.multiplier < 0 or step.side not in (1, -1) \
-                    or (row.hi if step.side > 0 else row.lo) is None:
+            mult, side = step.multiplier, step.side
+            bound = row.hi if side == 1 else row.lo if side == -1 else None
+            if bound is None or mult < 0:
                 raise CertificateError(self._bad_step(k, step))
-            m = self.q(step.multiplier) * step.side
+            m = make(mult.numerator, mult.denominator)
+            if side < 0:
+                m = -m
             at = self._row_index.get(id(row))
             if at is not None and rows[at] is row:  # the model's own row, converted once
-                start, stop = int(ex.indptr[at]), int(ex.indptr[at + 1])
-                for i, c in zip(ex.indices[start:stop].tolist(), ex.coef[start:stop],
-                                strict=True):
-                    combo[i] = combo.get(i, 0) + m * c
-                total += m * (ex.hi[at] if step.side > 0 else ex.lo[at])
+                for i, c in ex.terms(at):
+                    got = combo.get(i)
+                    combo[i] = m * c if got is None else got + m * c
+                total += m * (ex.hi[at] if side > 0 else ex.lo[at])
                 continue
             if not self._in_model(step):
                 raise CertificateError(f"proof row {k} ({row.origin}) is not a row of the "
                                        "model with that origin")
             for i, c in row.terms:
                 combo[i] = combo.get(i, 0) + m * self.q(c)
-            total += m * self.q(step.bound)
+            total += m * self.q(bound)
         return {i: c for i, c in combo.items() if c != 0}, total
 
     @staticmethod

@@ -42,10 +42,11 @@ import numpy as np
 from fesinc.backends import _highs
 from fesinc.backends._highs import INF, Floats
 from fesinc.backends.base import DomainKind, Domains, Status
+from fesinc.backends.lp import _expand, _unique_pairs  # the pairs lp's relaxations use
 from fesinc.certificates import Certificate, ProofStep, Witness, merged, step_for
 from fesinc.checker import CertificateError, Checker
 from fesinc.errors import BackendFailedError
-from fesinc.linalg import solve
+from fesinc.linalg import solve, solve_qq
 from fesinc.model.linear import LinearSystem, Shape
 from fesinc.model.numbers import simplest_near
 
@@ -55,6 +56,8 @@ _DUAL = 1e-9  # a dual this small is taken as zero
 _NEAR = 1e-9  # a float value this close (relative) to a proven bound may attain it
 _HOPS = (1, 2, 4)  # neighbourhood radii; an end no radius-4 relaxation proves goes global
 _WIDE = (8, 16)  # radii tried once, on the ends every witness round left open
+_WIDE_SHARE = 3  # a wide radius that closes under a third of its ends stops the widening
+# (chains: radius 8 closed 50 of 244 ends, 16 none of the other 194 for 4.8 CPU s)
 _WITNESS_ROUNDS = 3  # summed-objective runs over the ends still short of a proof
 
 Bounds = dict[str, tuple[Fraction | None, Fraction | None]]
@@ -215,6 +218,9 @@ class _Certifier:
         for k in self.multi:
             for i, _ in system.rows[k].terms:
                 self.rows_of[i].append(k)
+        order = np.argsort(low.indices, kind="stable")  # the low rows of each variable
+        self._var_rows = (np.searchsorted(low.indices[order], np.arange(n + 1)),
+                          _highs.row_ids(low.indptr)[order])
         self.labels = _highs.components(n, low.indptr, low.indices)
         self.comp_cols: dict[int, list[int]] = {}
         for j, lab in enumerate(self.labels.tolist()):
@@ -311,10 +317,13 @@ class _Certifier:
             rows = self.exact.rows_touching(cols).tolist()
             if not self.exact.violated(q, rows):
                 continue
-            point = self._exact_point(cols, x, None, values) or self._simplex_point(cols)
+            point = self._exact_point(cols, x, None, values, q)  # (q updated with it)
+            if point is None:
+                point = self._simplex_point(cols)
+                for j in cols:
+                    q[j] = self.exact.q(point[j])
             for j in cols:
                 values[j] = point[j]
-                q[j] = self.exact.q(point[j])
         self.base_values = values
         self.base = Witness(dict(zip(names, values, strict=True)))
         err = self.checker.witness_problem(self.base)
@@ -353,17 +362,23 @@ class _Certifier:
         bad = self.exact.violated(q, rows)
         if bad:
             comps = {int(self.labels[self.system.rows[k].terms[0][0]]) for k in bad}
+            moved = self.labels[changed]
+            repaired: list[int] = []
             for comp in comps:
-                cols = self.comp_cols[comp]
                 inner = pin if pin is not None and int(self.labels[pin[0]]) == comp else None
-                point = self._exact_point(cols, x, inner, values)
+                # first the changed variables alone, the others held at the last exact
+                # point (on a chain: half the component's tight rows); else all of it
+                cols = changed[moved == comp].tolist()
+                point = self._exact_point(cols, x, inner, values, q)  # (q updated with it)
+                if point is None:
+                    cols = self.comp_cols[comp]
+                    point = self._exact_point(cols, x, inner, values, q)
                 if point is None:
                     return None
                 for j, v in point.items():
                     values[j] = v
-                    q[j] = self.exact.q(v)
-            changed = np.union1d(changed, np.asarray([j for c in comps
-                                                      for j in self.comp_cols[c]]))
+                repaired += cols
+            changed = np.union1d(changed, np.asarray(repaired, dtype=np.int64))
         names = self.system.variables
         w = Witness({names[j]: values[j] for j in changed.tolist()
                      if values[j] != last_values[j]}, self.last_witness)
@@ -388,38 +403,72 @@ class _Certifier:
                 self.best_x[(j, s)] = x
 
     def _exact_point(self, cols: list[int], x: Floats, pin: tuple[int, Fraction] | None,
-                     outside: Sequence[Fraction]) -> dict[int, Fraction] | None:
-        """``x`` on ``cols`` made exact by its tight rows (``pin`` held, others: ``outside``)."""
-        point = {j: _simplest(float(x[j])) for j in cols}
+                     outside: Sequence[Fraction], q: Any = None) -> dict[int, Fraction] | None:
+        """``x`` on ``cols`` made exact by its tight rows (``pin`` held; ``outside``: an
+        exact point whose values on ``cols`` are ``x``'s rationalised or already exact, and
+        whose values in ``QQ`` are ``q`` when the caller has them: the point found is
+        written into ``q`` too).
+
+        Which rows are tight is a float question (the row activities in numpy); the
+        solve and the final check are exact.
+        """
+        ex = self.exact
+        # the starting values: ``outside`` holds ``x`` rationalised where it changed and the
+        # last exact point elsewhere (callers' contract), which the solve keeps where free
+        point = {j: outside[j] for j in cols}
         if pin is not None:
             point[pin[0]] = pin[1]
-        rows = self.exact.rows_touching(cols).tolist()
-        eqs: list[dict[int, Fraction]] = []
-        rhs: list[Fraction] = []
-        inside = set(cols)
-        for k in rows:
-            row = self.system.rows[k]
-            act = sum(float(c) * float(x[i]) if i in inside else float(c) * float(outside[i])
-                      for i, c in row.terms)
-            for end in (row.lo, row.hi):
-                if end is not None and abs(act - float(end)) <= _TIGHT * max(1.0, abs(float(end))):
-                    shift = sum((c * outside[i] for i, c in row.terms if i not in inside),
-                                Fraction(0))
-                    eqs.append({i: c for i, c in row.terms if i in inside})
-                    rhs.append(end - shift)
-                    break
+        rows_arr = ex.rows_touching(cols)
+        rows = rows_arr.tolist()
+        inside_mask = np.zeros(self.n, dtype=bool)
+        inside_mask[cols] = True
+        csr = self.system.csr
+        ptr, pos = _highs.row_positions(csr.indptr, rows_arr)
+        idx = csr.indices[pos]
+        held = ~inside_mask[idx]  # entries of variables outside ``cols`` (held at ``outside``)
+        vals = np.asarray(x, dtype=np.float64).copy()
+        for i in set(idx[held].tolist()):
+            vals[i] = float(outside[i])
+        prod = csr.data[pos] * vals[idx]
+        act = np.add.reduceat(prod, ptr[:-1]) if len(prod) else np.zeros(len(rows))
+        lo, hi = csr.lo[rows_arr], csr.hi[rows_arr]
+        with np.errstate(invalid="ignore"):
+            tight_lo = np.isfinite(lo) & (np.abs(act - lo) <= _TIGHT * np.maximum(1.0, np.abs(lo)))
+            tight_hi = ~tight_lo & np.isfinite(hi) & (np.abs(act - hi)
+                                                      <= _TIGHT * np.maximum(1.0, np.abs(hi)))
+        has_held = np.add.reduceat(held.astype(np.int64), ptr[:-1]) > 0 if len(prod) else \
+            np.zeros(len(rows), dtype=bool)
+        eqs: list[dict[int, Any]] = []  # in QQ: the checker's rows, converted once
+        rhs: list[Any] = []
+        for r in np.flatnonzero(tight_lo | tight_hi).tolist():
+            k = rows[r]
+            end = ex.lo[k] if tight_lo[r] else ex.hi[k]
+            terms = ex.terms(k)
+            if has_held[r]:
+                shift = ex.q(Fraction(0))
+                for i, c in terms:
+                    if not inside_mask[i]:
+                        shift += c * (ex.q(outside[i]) if q is None else q[i])
+                eqs.append({i: c for i, c in terms if inside_mask[i]})
+                rhs.append(end - shift)
+            else:
+                eqs.append(dict(terms))
+                rhs.append(end)
         if pin is not None:
-            eqs.append({pin[0]: Fraction(1)})
-            rhs.append(pin[1])
-        solved = solve(eqs, rhs, point)
+            eqs.append({pin[0]: ex.q(Fraction(1))})
+            rhs.append(ex.q(pin[1]))
+        solved = solve_qq(eqs, rhs, point)
         if solved is None:
             return None
-        point.update(solved)
-        trial = list(outside)
-        for j, v in point.items():
-            trial[j] = v
-        if self.exact.violated(self.exact.values(trial), rows):
+        # the values not solved for are ``outside``'s (the pin is an equation: solved)
+        trial_q = ex.values(outside) if q is None else q.copy()
+        for j, v in solved.items():
+            trial_q[j] = v
+            point[j] = Fraction(int(v.numerator), int(v.denominator))
+        if ex.violated(trial_q, rows_arr):
             return None
+        if q is not None:
+            q[cols] = trial_q[cols]
         return point
 
     def _rows_touching(self, cols: Iterable[int]) -> list[int]:
@@ -485,7 +534,10 @@ class _Certifier:
                     self.local += 1
                 else:
                     left.append(key)
+            closed = len(todo) - len(left)
             todo = left
+            if radii is _WIDE and closed * _WIDE_SHARE < closed + len(left):
+                break  # wider still would close fewer: the global LPs take the rest
         return stale + todo
 
     def _spread_rounds(self, keys: list[EndKey], ends: dict[EndKey, Certificate | None],
@@ -608,65 +660,83 @@ class _Certifier:
         and each block's dual proves its own: returns each end's exact proof (None
         when its dual did not make one) and its float optimum. Blocks whose columns
         are not all bounded (an unbounded block would spoil the run) go one by one.
+
+        The blocks are built for all ends at once, as sorted ``(end, column)`` and
+        ``(end, row)`` pairs (each block: its neighbourhood's columns in increasing
+        order, the rows wholly inside it in system order), and the duals are read
+        back the same way: the LP is the one block-by-block construction would make.
         """
-        low = self.low
-        parts_ptr, parts_idx, parts_val, parts_rlo, parts_rhi = [], [], [], [], []
-        col_lo, col_hi, cost = [], [], []
-        blocks: list[tuple[EndKey, list[int], list[int], int, int]] = []  # key, cols, rows, c0, r0
         out: dict[EndKey, tuple[tuple[tuple[ProofStep, ...], Fraction] | None, float | None]] = {}
-        ncol = nrow = nnz = 0
-        for key in keys:
-            j, s = key
-            cols = self._hood(j, hops)
-            idx = np.asarray(cols)
-            lo, hi = self.col_lo[idx], self.col_hi[idx]
-            if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
-                got = self._relaxation(key, cols)
-                if isinstance(got, tuple):
-                    out[key] = ((got[0], got[1]), None)
-                continue
-            inside = set(cols)
-            rows = [k for k in self._rows_touching(cols) if self.row_vars[k] <= inside]
-            local = np.full(self.n, -1, dtype=np.int64)
-            local[idx] = np.arange(len(cols)) + ncol
-            picked = self.low_row[np.asarray(rows, dtype=np.int64)]
-            ptr, ix, val = _highs.take_rows(low.indptr, low.indices, low.data, picked)
-            parts_ptr.append(ptr[1:] + nnz)
-            parts_idx.append(local[ix])
-            parts_val.append(val)
-            parts_rlo.append(low.row_lo[picked])
-            parts_rhi.append(low.row_hi[picked])
-            col_lo.append(lo)
-            col_hi.append(hi)
-            c = np.zeros(len(cols))
-            c[cols.index(j)] = -s
-            cost.append(c)
-            blocks.append((key, cols, rows, ncol, nrow))
-            ncol += len(cols)
-            nrow += len(rows)
-            nnz += len(ix)
-        if not blocks:
+        if not keys:
             return out
+        low, n = self.low, self.n
+        nrow = len(low.row_lo)
+        vstart, rows_of = self._var_rows
+        seeds = np.fromiter((j for j, _ in keys), dtype=np.int64, count=len(keys))
+        owner, col = np.arange(len(keys), dtype=np.int64), seeds
+        for _ in range(hops):  # a neighbourhood grows by the columns of its rows
+            ro, rows = _expand(owner, col, vstart, rows_of, nrow)
+            co, cols = _expand(ro, rows, low.indptr, low.indices, n)
+            owner, col = _unique_pairs(np.concatenate([owner, co]),
+                                       np.concatenate([col, cols]), n)
+        lo, hi = self.col_lo[col], self.col_hi[col]
+        unbounded = np.bincount(owner[~(np.isfinite(lo) & np.isfinite(hi))],
+                                minlength=len(keys)) > 0
+        for e in np.flatnonzero(unbounded).tolist():  # one by one, as before
+            cols_e = col[owner == e].tolist()
+            got = self._relaxation(keys[e], cols_e)
+            if isinstance(got, tuple):
+                out[keys[e]] = ((got[0], got[1]), None)
+        if unbounded.all():
+            return out
+        keep_col = ~unbounded[owner]
+        owner, col, lo, hi = owner[keep_col], col[keep_col], lo[keep_col], hi[keep_col]
+        hood = owner * n + col  # sorted: the blocks' columns, block by block
+        ro, rows = _expand(owner, col, vstart, rows_of, nrow)  # rows touching a block
+        eptr, pos = _highs.row_positions(low.indptr, rows)
+        lengths = np.diff(eptr)
+        key = np.repeat(ro, lengths) * n + low.indices[pos]
+        at = np.minimum(np.searchsorted(hood, key), len(hood) - 1)
+        inside = hood[at] == key
+        whole = np.minimum.reduceat(inside, eptr[:-1]) if len(rows) else inside[:0]
+        whole = whole.astype(bool)
+        entries = np.repeat(whole, lengths)
+        ptr = np.zeros(int(whole.sum()) + 1, dtype=np.int64)
+        np.cumsum(lengths[whole], out=ptr[1:])
+        row_owner, row_low = ro[whole], rows[whole]
+        cost = np.zeros(len(col))
+        live = np.flatnonzero(~unbounded)
+        seed_at = np.searchsorted(hood, live * n + seeds[live])
+        cost[seed_at] = -np.fromiter((keys[e][1] for e in live.tolist()), dtype=np.float64,
+                                     count=len(live))
         h = _highs.new_highs()
-        _highs.pass_model(h, np.concatenate(col_lo), np.concatenate(col_hi),
-                          np.concatenate([np.zeros(1, dtype=np.int64), *parts_ptr]),
-                          np.concatenate(parts_idx), np.concatenate(parts_val),
-                          np.concatenate(parts_rlo), np.concatenate(parts_rhi),
-                          np.concatenate(cost))
+        _highs.pass_model(h, lo, hi, ptr, at[entries], low.data[pos[entries]],
+                          low.row_lo[row_low], low.row_hi[row_low], cost)
         if _highs.run(h) != "optimal":  # cannot happen with bounded blocks; never trust it
-            for key, cols, _, _, _ in blocks:
-                got = self._relaxation(key, cols)
+            for e in live.tolist():
+                got = self._relaxation(keys[e], col[owner == e].tolist())
                 if isinstance(got, tuple):
-                    out[key] = ((got[0], got[1]), None)
+                    out[keys[e]] = ((got[0], got[1]), None)
             return out
         sol = h.getSolution()
         row_dual = np.asarray(sol.row_dual)
         col_dual = np.asarray(sol.col_dual)
         col_value = np.asarray(sol.col_value)
-        for key, cols, rows, c0, r0 in blocks:
-            support = dual_support(rows, cols, row_dual[r0:r0 + len(rows)],
-                                   col_dual[c0:c0 + len(cols)])
-            out[key] = (self._proof(support, *key), float(col_value[c0 + cols.index(key[0])]))
+        # the duals as signed multipliers (dual_support, for all blocks at once)
+        r_nz = np.flatnonzero(np.abs(row_dual) > _DUAL)
+        c_nz = np.flatnonzero(np.abs(col_dual) > _DUAL)
+        r_lam = _rationalize(-row_dual[r_nz])
+        c_lam = _rationalize(-col_dual[c_nz])
+        r_items = low.rows[row_low[r_nz]].tolist()
+        c_items = col[c_nz].tolist()
+        r_cut = [*np.searchsorted(row_owner[r_nz], live).tolist(), len(r_nz)]
+        c_cut = [*np.searchsorted(owner[c_nz], live).tolist(), len(c_nz)]
+        values = col_value[seed_at].tolist()
+        for b, e in enumerate(live.tolist()):
+            support: list[tuple[Any, Fraction]] = [
+                (int(r_items[t]), r_lam[t]) for t in range(r_cut[b], r_cut[b + 1])]
+            support += [(("col", c_items[t]), c_lam[t]) for t in range(c_cut[b], c_cut[b + 1])]
+            out[keys[e]] = (self._proof(support, *keys[e]), float(values[b]))
         return out
 
     def _relaxation(self, key: EndKey, cols: list[int],
@@ -734,19 +804,37 @@ class _Certifier:
     def _combine(self, support: list[tuple[Any, Fraction]], j: int, s: int,
                  ) -> tuple[tuple[ProofStep, ...], Fraction] | None:
         """The proof of signed multipliers over support items, if they combine to ``s*x_j``
-        exactly (outer bounds expanded into their shortest paths only then)."""
-        combo: dict[int, Fraction] = {}
-        total = Fraction(0)
+        exactly (outer bounds expanded into their shortest paths only then).
+
+        The combination is computed in ``QQ`` (flint's ``fmpq``) over the checker's
+        converted rows: the same exact sums as in ``Fraction``, a few times faster.
+        """
+        ex = self.exact
+        make = ex.QQ.dtype
+        rows = self.system.rows
+        combo: dict[int, Any] = {}
+        total = make(0)
         used = [(item, lam) for item, lam in support if lam]
         for item, lam in used:
-            terms, lo, hi = self._pseudo(item)
-            bound = hi if lam > 0 else lo
-            if bound is None:
+            m = make(lam.numerator, lam.denominator)
+            up = lam > 0
+            if isinstance(item, tuple):  # an outer bound of one variable
+                i = item[1]
+                bound = self.outer[1 if up else -1][i]
+                if bound is None:
+                    return None
+                total += m * make(bound.numerator, bound.denominator)
+                got = combo.get(i)
+                combo[i] = m if got is None else got + m
+                continue
+            row = rows[item]
+            if (row.hi if up else row.lo) is None:
                 return None
-            total += lam * bound
-            for i, c in terms.items():
-                combo[i] = combo.get(i, Fraction(0)) + lam * c
-        if {i: c for i, c in combo.items() if c} != {j: Fraction(s)}:
+            total += m * (ex.hi[item] if up else ex.lo[item])
+            for i, c in ex.terms(item):
+                got = combo.get(i)
+                combo[i] = m * c if got is None else got + m * c
+        if any(c != 0 for i, c in combo.items() if i != j) or combo.get(j) != s:
             return None
         steps: list[ProofStep] = []
         for item, lam in used:
@@ -755,8 +843,9 @@ class _Certifier:
                 steps += [ProofStep(st.row, st.side, st.multiplier * m)
                           for st in self.paths.proof(item[1], 1 if lam > 0 else -1)]
             else:
-                steps.append(ProofStep(self.system.rows[item], 1 if lam > 0 else -1, abs(lam)))
-        return merged(steps), total * s
+                steps.append(ProofStep(rows[item], 1 if lam > 0 else -1, abs(lam)))
+        value = total * s
+        return merged(steps), Fraction(int(value.numerator), int(value.denominator))
 
     # --- the last resort: the exact rational simplex on one component ---------------------
 
