@@ -190,8 +190,11 @@ def local_client(workers: int | None = None) -> Iterator[Any]:
     dist = _distributed()
     Client, LocalCluster = dist.Client, dist.LocalCluster
     n = workers if workers is not None else max(1, min(os.cpu_count() or 1, 8))
+    # the scheduler's HTTP server (health, metrics) on a free local port, not on the
+    # shared 8787 of every other cluster ("Port 8787 is already in use") nor on all
+    # interfaces
     with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                      dashboard_address=None, scheduler_kwargs={"dashboard": False},
+                      dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": False},
                       host="127.0.0.1") as cluster, Client(cluster) as client:
         yield client
 
@@ -273,6 +276,8 @@ def run_batch(client: Client, job: str, paths: Sequence[str | os.PathLike[str]],
                 entry = {"file": str(files[k]), "status": "failed", "error":
                          f"the task failed on the cluster: {type(exc).__name__}: {exc}"}
             entry["file"] = str(files[k])
+            if "error" in entry:  # the worker saw the absolute path; say the one given
+                entry["error"] = entry["error"].replace(str(files[k].resolve()), str(files[k]))
             entries[k] = entry
             if on_result is not None:
                 on_result(entry)

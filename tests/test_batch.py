@@ -214,6 +214,32 @@ def test_bad_usage_is_one_line(tmp_path: Path) -> None:
     assert result.exit_code == 2 and "would both write" in result.output
 
 
+def test_the_default_local_cluster_names_files_as_given(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, recwarn: pytest.WarningsRecorder
+) -> None:
+    """Without --scheduler: a local cluster started and stopped by the command, on no
+    fixed port (8787 is taken here); a broken file's error names it as the command line
+    did, not as the worker resolved it."""
+    monkeypatch.chdir(tmp_path)
+    shutil.copy(DATA / "fap-xface" / "beg.fap", tmp_path)
+    Path("bad.fap").write_text("junk\n")
+    with socket.socket() as busy:
+        try:
+            busy.bind(("127.0.0.1", 8787))
+            busy.listen()
+        except OSError:
+            pass  # taken already: as good
+        result = CliRunner().invoke(app, ["batch", "import", "beg.fap", "bad.fap", "-t", "2",
+                                          "-o", "out", "--workers", "1"])
+    assert not [w for w in recwarn if "8787" in str(w.message)]
+    assert result.exit_code == 1, result.output
+    assert "failed: bad.fap: line 1: header must be" in result.stderr
+    assert str(tmp_path) not in result.stderr
+    summary = json.loads((tmp_path / "out" / "batch-import.json").read_text())
+    assert (summary["done"], summary["failed"]) == (1, 1)
+    assert load(tmp_path / "out" / "beg.json").control_points
+
+
 def test_batch_outputs_rebase_a_relative_audio(tmp_path: Path) -> None:
     from fesinc.batch import Options, run_job
 
