@@ -27,6 +27,7 @@ Every new or changed certificate is verified by the independent
 
 from __future__ import annotations
 
+import gc
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, replace
 from fractions import Fraction
@@ -251,6 +252,12 @@ class _Update:
         self._lifts: dict[int, tuple[Witness, Witness]] = {}  # local witness id -> lifted
         self._start = 0  # the index in RADII where repairs start
         self._low: tuple[_highs.Lowered, Ints] | None = None
+        self._witnesses: dict[int, tuple[Witness, list[EndKey]]] | None = None
+        self._full: dict[int, tuple[Witness, dict[str, Fraction]]] = {}
+        # (ball, border values, pushes in the ball) -> the ball's repaired values (None:
+        # no solution there)
+        self._solved: dict[tuple[tuple[int, ...], tuple[Fraction, ...],
+                                 tuple[tuple[int, int], ...]], dict[str, Fraction] | None] = {}
 
     # --- which ends still hold ---------------------------------------------------------------
 
@@ -292,10 +299,29 @@ class _Update:
 
     def _distinct(self) -> dict[int, tuple[Witness, list[EndKey]]]:
         """The old certificates' witnesses, each once in the certificates' order, with the
-        ends each attains."""
-        out: dict[int, tuple[Witness, list[EndKey]]] = {}
-        for key, cert in self.old_ends():
-            out.setdefault(id(cert.witness), (cert.witness, []))[1].append(key)
+        ends each attains (read once per update)."""
+        if self._witnesses is None:
+            out: dict[int, tuple[Witness, list[EndKey]]] = {}
+            for key, cert in self.old_ends():
+                out.setdefault(id(cert.witness), (cert.witness, []))[1].append(key)
+            self._witnesses = out
+        return self._witnesses
+
+    def _values(self, w: Witness) -> dict[str, Fraction]:
+        """Every value of ``w`` (``w.full()``, its base's built once per update: the old
+        witnesses are mostly derived from a few, and ``full`` rebuilds the chain)."""
+        memo = self._full
+        hit = memo.get(id(w))
+        if hit is not None and hit[0] is w:
+            return hit[1]
+        out = dict(w.changes)
+        if w.base is not None:  # the base kept too: the witnesses mostly share a few
+            below = memo.get(id(w.base))
+            if below is None or below[0] is not w.base:
+                below = (w.base, w.base.full())
+                memo[id(w.base)] = below
+            out = {**below[1], **out}
+        memo[id(w)] = (w, out)
         return out
 
     def _repair(self, w: Witness, keep: Mapping[int, int],
@@ -308,7 +334,7 @@ class _Update:
         start at the radius the last of them needed (one edit's repairs need alike), one
         below it after a repair that needed no more than where it started (most need
         less than the few that reach far); the base point's starts at the smallest."""
-        values = w.full()
+        values = self._values(w)
         broken = np.array(sorted(self.checker.violations(w)), dtype=np.int64)
         seeds = self.g.vars_of(broken).tolist()
         first = self._start if proven is None else 0
@@ -395,7 +421,7 @@ class _Update:
         with the border held at ``base`` — grown until the two meet (at the component
         they are one system)."""
         done: dict[EndKey, Certificate | None] = {}
-        values = base.full()
+        values = self._values(base)
         for radius in OPEN_RADII:
             if not todo:
                 break
@@ -489,6 +515,27 @@ class _Update:
 
     def _solution(self, ball: set[int], push: Mapping[int, int], w: Witness,
                   values: Mapping[str, Fraction]) -> Witness | None:
+        """:meth:`_solved_ball`, shared: the ball's values depend only on the ball, the
+        border's values and the pushes inside the ball, and one edit's witnesses mostly
+        agree on those (they differ elsewhere), so a repair found for one is reused for
+        the others — each such witness still judged by the checker."""
+        inside = tuple(sorted(ball))
+        border = tuple(values[self.names[j]] for j in sorted(self._border(ball)))
+        key = (inside, border, tuple(sorted((j, s) for j, s in push.items() if j in ball)))
+        if key in self._solved:
+            point = self._solved[key]
+            if point is None:
+                return None
+            shared = _derived(w, values, point)
+            if self.holds(shared):
+                return shared
+        found = self._solved_ball(ball, push, w, values)
+        self._solved[key] = None if found is None else \
+            {self.names[j]: found[self.names[j]] for j in inside}
+        return found
+
+    def _solved_ball(self, ball: set[int], push: Mapping[int, int], w: Witness,
+                     values: Mapping[str, Fraction]) -> Witness | None:
         """``w`` with the ball's values from an optimum of its neighbourhood (the border
         held at ``values``, maximising ``sum(s * x)`` over ``push``): the simplest
         rationals near the float point when the checker accepts them, else the exact
@@ -688,10 +735,16 @@ def updated_domains(old: Domains, new: LinearSystem, edit: Edit, *,
         return None
     if not edit.added and not edit.removed:
         return old
+    collecting = gc.isenabled()
+    gc.disable()  # an update makes many small objects and frees few: a full collection over
+    # the model's Fractions (certificates, checker) came every few hundred repairs
     try:
         return _Update(old, new, edit, backend).run()
     except _NoWitness:
         return None
+    finally:
+        if collecting:
+            gc.enable()
 
 
 __all__ = ["Edit", "Refused", "edit_between", "updated_domains"]
