@@ -191,3 +191,23 @@ def test_pointer_from_the_cli_and_the_khronos_validator(tmp_path: Path) -> None:
     assert (issues["numErrors"], issues["numWarnings"]) == (0, 0), issues["messages"]
     # infos only say the validator's support of the extension is incomplete
     assert {m["code"] for m in issues["messages"]} <= {"INCOMPLETE_EXTENSION_SUPPORT"}
+
+
+def test_pointer_into_a_user_model_keys_its_matching_weights(tmp_path: Path) -> None:
+    """Into a user's glTF (external .bin, an image, targets matched case-insensitively):
+    one pointer channel per animated target of its mesh, read back and validated."""
+    from tests.test_interop_export import FACE_ANIMATION, _user_face
+
+    base = _user_face(tmp_path)
+    data, report = gltf_bytes(FACE_ANIMATION, base=base, binary=True, pointer=True)
+    assert report.meshes == (("head", ("JawOpen", "eyeBlinkLeft")),)
+    assert report.unmatched == ("mouthSmileLeft",)
+    out = tmp_path / "out" / "face.glb"
+    out.parent.mkdir()
+    out.write_bytes(data)
+    back = read_weights(out)
+    assert set(back) == {"JawOpen", "eyeBlinkLeft"}  # wink is no parameter: no channel
+    assert back["JawOpen"] == ([0.0, 1.0], [0.0, 1.0])  # keyed at its own two CPs only
+    assert back["eyeBlinkLeft"] == ([0.5], [1.0])
+    issues = validate(out)
+    assert (issues["numErrors"], issues["numWarnings"]) == (0, 0), issues["messages"]
