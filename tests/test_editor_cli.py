@@ -7,7 +7,7 @@ import socket
 import threading
 from pathlib import Path
 
-import httpx
+import httpx2
 import pytest
 from typer.testing import CliRunner
 
@@ -50,11 +50,11 @@ def test_server_binds_loopback_only_and_needs_the_token(tmp_path: Path) -> None:
         assert server.url == f"http://127.0.0.1:{port}/?token={server.token}"
         assert len(server.token) >= 20
         base = f"http://127.0.0.1:{port}"
-        assert httpx.get(f"{base}/api/state").status_code == 403
-        ok = httpx.get(f"{base}/api/state", headers={"X-Fesinc-Token": server.token})
+        assert httpx2.get(f"{base}/api/state").status_code == 403
+        ok = httpx2.get(f"{base}/api/state", headers={"X-Fesinc-Token": server.token})
         assert ok.status_code == 200 and ok.json()["file"] == "smile.json"
-        assert httpx.get(server.url).status_code == 200
-        rebinding = httpx.get(f"{base}/api/state", headers={
+        assert httpx2.get(server.url).status_code == 200
+        rebinding = httpx2.get(f"{base}/api/state", headers={
             "X-Fesinc-Token": server.token, "Host": f"attacker.example:{port}"})
         assert rebinding.status_code == 403
     finally:
