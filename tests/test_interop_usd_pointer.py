@@ -85,6 +85,12 @@ def test_usd_reads_back_to_the_curves(tmp_path: Path, suffix: str) -> None:
     cache.Populate(root, Usd.TraverseInstanceProxies())
     assert len(cache.ComputeSkelBindings(root, Usd.TraverseInstanceProxies())) == 1
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # atomic, no debris
+    # usd-core's own validators (stage metadata, UsdGeom, UsdSkel, ...) find nothing
+    validation = pytest.importorskip("pxr.UsdValidation")
+    context = validation.ValidationContext(
+        validation.ValidationRegistry().GetOrLoadAllValidators())
+    found = [(e.GetName(), e.GetMessage()) for e in context.Validate(stage)]
+    assert not found, found
 
 
 def test_usd_names_odd_parameters_and_refuses_bad_targets(tmp_path: Path) -> None:

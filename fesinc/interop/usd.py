@@ -88,6 +88,7 @@ def write_usd(model: Model, path: str | os.PathLike[str]) -> int:
         stage.SetStartTimeCode(0)
         stage.SetEndTimeCode(float(model.duration) * fps)
         UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
+        UsdGeom.SetStageMetersPerUnit(stage, UsdGeom.LinearUnits.meters)  # as glTF
         root = UsdSkel.Root.Define(stage, "/Face")
         stage.SetDefaultPrim(root.GetPrim())
         skel = UsdSkel.Skeleton.Define(stage, "/Face/Skel")
