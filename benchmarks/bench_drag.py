@@ -7,8 +7,10 @@ constraints; the dragged point's ``t`` and ``v`` are its edit variables (strong)
 drags are planned once from the opening domains (a domain is a projection given the
 freezes, so it stays valid while other points move), and both solvers get the same
 targets in the same order. Times are CPU times (``time.process_time``: the machine is
-shared); the medians, the 95th percentiles and fesinc's ratio to kiwisolver go to
-``extra_info`` and are printed. Run with
+shared), each step's the least of ``PASSES`` replays of the same plan from the same start
+(a fresh session, a fresh kiwisolver solver: another engineer's process preempting one
+step then shows in none of its minimum); the medians, the 95th percentiles and fesinc's
+ratio to kiwisolver go to ``extra_info`` and are printed. Run with
 ``python -m pytest benchmarks/bench_drag.py --benchmark-only -s``.
 """
 
@@ -30,6 +32,7 @@ kiwisolver = pytest.importorskip("kiwisolver")
 
 SIZES = (400, 1000, 4000)
 ROUNDS = 30
+PASSES = 3
 Plan = list[tuple[str, Fraction, Fraction]]
 
 
@@ -91,19 +94,35 @@ def _fesinc_step(session: Session, times: list[float]) -> Callable[[str, Fractio
     return step
 
 
+def _least(passes: list[list[float]]) -> list[float]:
+    """Each step's least time over the passes."""
+    return [min(step) for step in zip(*passes, strict=True)]
+
+
 @pytest.mark.parametrize("n", SIZES, ids=lambda n: f"{n}cps")
 def test_drag_against_kiwisolver(benchmark: Any, n: int) -> None:
     model = generate_scene(n)
     session = Session(model, "lp")
     plan = plan_drags(session, ROUNDS + 1)
-    kiwi = _kiwi_steps(session, plan[1:])
-    times: list[float] = []
-    step = _fesinc_step(session, times)
-    step(*plan[0])  # warm-up: first imports, the order's keys
-    times.clear()
-    steps = iter(plan[1:])
-    benchmark.group = f"drag {len(model.control_points):>5} CPs"
-    benchmark.pedantic(lambda: step(*next(steps)), rounds=ROUNDS, iterations=1)
+    kiwi = _least([_kiwi_steps(session, plan[1:]) for _ in range(PASSES)])
+    passes: list[list[float]] = []
+    for k in range(PASSES):
+        if k:
+            session = Session(model, "lp")  # the same start again
+        times: list[float] = []
+        step = _fesinc_step(session, times)
+        step(*plan[0])  # warm-up: first imports, the order's keys
+        times.clear()
+        steps = iter(plan[1:])
+        if k:
+            for args in steps:
+                step(*args)
+        else:
+            benchmark.group = f"drag {len(model.control_points):>5} CPs"
+            benchmark.pedantic(lambda s=step, it=steps: s(*next(it)), rounds=ROUNDS,
+                               iterations=1)
+        passes.append(times)
+    times = _least(passes)
     (f_med, f_p95), (k_med, k_p95) = _quantiles(times), _quantiles(kiwi)
     info = dict(cps=len(model.control_points), rows=len(model.system.rows),
                 fesinc_median_ms=round(f_med, 2), fesinc_p95_ms=round(f_p95, 2),
