@@ -5,6 +5,7 @@ expression map and its overrides, and the Khronos validator."""
 from __future__ import annotations
 
 import json
+from fractions import Fraction
 from pathlib import Path
 
 import pytest
@@ -91,6 +92,17 @@ def test_a_mapping_file_overrides_and_bad_maps_are_one_line(take: object, tmp_pa
         mapping.write_text(content)
         with pytest.raises(FormatError, match=message):
             expression_map(take, mapping)
+    from fesinc.model.animation import Parameter
+
+    # lookUp..lookRight: VRM presets a .vrma may not animate (nor name a custom one so)
+    looking = Model(duration=take.duration, fps=take.fps, parameters=(
+        *take.parameters, Parameter(name="lookUp", lo=Fraction(0), hi=Fraction(1),
+                                    neutral=Fraction(0))),
+        control_points=take.control_points)
+    assert "lookUp" not in expression_map(looking)
+    mapping.write_text(json.dumps({"eyeLookUpLeft": "lookUp"}))
+    with pytest.raises(FormatError, match="lookAt"):
+        expression_map(take, mapping)
     fap, _ = import_recording(DATA / "fap-xface" / "beg.fap", "1%")
     with pytest.raises(FormatError, match=r"lie in 0\.\.1"):
         write_vrma(fap, tmp_path / "fap.vrma")

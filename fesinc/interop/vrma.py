@@ -11,8 +11,9 @@ preset is that preset; the ARKit names with a one-to-one preset map to it
 (:data:`ARKIT_PRESETS`: ``eyeBlinkLeft`` -> ``blinkLeft``, ``jawOpen`` -> ``aa``,
 ``mouthPucker`` -> ``ou``, ``mouthFunnel`` -> ``oh``);
 the nine ARKit head and eye rotations are left out (a VRM animation moves those as
-humanoid bones, not expressions); every other parameter becomes a custom expression of
-its own name. A mapping file
+humanoid bones, not expressions), and so are parameters named ``lookUp``, ``lookDown``,
+``lookLeft``, ``lookRight`` (presets a ``.vrma`` may not animate: its ``lookAt`` does);
+every other parameter becomes a custom expression of its own name. A mapping file
 (JSON ``{"parameter": "expression" | null}``) overrides any of these; ``null`` leaves
 a parameter out. Two parameters may not drive one expression. Keys are that
 parameter's control points (``STEP`` when every change is within one frame, else
@@ -31,9 +32,12 @@ from fesinc.io.atomic import atomic_write
 from fesinc.model.animation import Model
 
 EXTENSION = "VRMC_vrm_animation"
+#: The preset expressions a VRM animation may drive. VRM 1.0's other four, ``lookUp``,
+#: ``lookDown``, ``lookLeft`` and ``lookRight``, "cannot have animation data" in a
+#: ``.vrma`` (its ``lookAt`` drives them) and no custom expression may take their names.
 PRESETS = ("happy", "angry", "sad", "relaxed", "surprised", "aa", "ih", "ou", "ee", "oh",
-           "blink", "blinkLeft", "blinkRight", "lookUp", "lookDown", "lookLeft", "lookRight",
-           "neutral")
+           "blink", "blinkLeft", "blinkRight", "neutral")
+LOOK_PRESETS = ("lookUp", "lookDown", "lookLeft", "lookRight")
 #: ARKit blendshapes with a one-to-one VRM preset. ARKit's ``mouthPucker`` closes the lips
 #: narrowed and pushed forward, the vowel u (VRM ``ou``); ``mouthFunnel`` rounds them
 #: open, the vowel o (VRM ``oh``).
@@ -68,11 +72,16 @@ def expression_map(model: Model, mapping: str | os.PathLike[str] | None = None
     from fesinc.interop.arkit import ROTATIONS
 
     for p in model.parameters:
-        default = None if p.name in ROTATIONS else (
+        default = None if p.name in ROTATIONS or p.name in LOOK_PRESETS else (
             p.name if p.name in PRESETS else ARKIT_PRESETS.get(p.name, p.name))
         name = given.get(p.name, default)
         if name is None:
             continue
+        if name in LOOK_PRESETS:
+            raise FormatError(f"{p.name} cannot drive {name!r}: a VRM animation moves the "
+                              "eyes through lookAt, and lookUp/lookDown/lookLeft/lookRight "
+                              "cannot be animated as expressions (map it to null)",
+                              path="--mapping")
         if name in owner:
             raise FormatError(f"parameters {owner[name]} and {p.name} would both drive "
                               f"expression {name!r} (map one elsewhere or to null)",
@@ -175,5 +184,5 @@ def read_vrma(path: str | os.PathLike[str]) -> dict[str, tuple[list[float], list
     return out
 
 
-__all__ = ["ARKIT_PRESETS", "EXTENSION", "PRESETS", "expression_map", "read_vrma",
+__all__ = ["ARKIT_PRESETS", "EXTENSION", "LOOK_PRESETS", "PRESETS", "expression_map", "read_vrma",
            "vrma_bytes", "write_vrma"]
