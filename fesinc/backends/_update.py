@@ -31,6 +31,7 @@ import gc
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, replace
 from fractions import Fraction
+from functools import partial
 
 import numpy as np
 
@@ -48,6 +49,7 @@ RADII: tuple[int | None, ...] = (1, 2, 4, 8, None)  # neighbourhood growth; None
 OPEN_RADII: tuple[int | None, ...] = (1, 8, None)  # the same, for the ends certified again
 SNAPPED = 1e-6  # a row this close (per unit of its coefficients) to an end is tight there
 EXACT_REFUTATION = 400  # rows up to which a conflict's Farkas certificate is found exactly
+NEAR_GROUPS = 4  # open ends' own witnesses tried as the inner border, up to this many
 
 EndKey = tuple[int, int]  # (variable index, +1 upper / -1 lower)
 Certs = dict[str, tuple[Certificate | None, Certificate | None]]
@@ -253,6 +255,7 @@ class _Update:
         self._start = 0  # the index in RADII where repairs start
         self._low: tuple[_highs.Lowered, Ints] | None = None
         self._witnesses: dict[int, tuple[Witness, list[EndKey]]] | None = None
+        self._near: dict[EndKey, Witness] = {}  # an open end's witness, repaired
         self._full: dict[int, tuple[Witness, dict[str, Fraction]]] = {}
         # (ball, border values, pushes in the ball) -> the ball's repaired values (None:
         # no solution there)
@@ -421,20 +424,31 @@ class _Update:
         with the border held at ``base`` — grown until the two meet (at the component
         they are one system)."""
         done: dict[EndKey, Certificate | None] = {}
-        values = self._values(base)
-        for radius in OPEN_RADII:
+        for k, radius in enumerate(OPEN_RADII):
             if not todo:
                 break
-            self._round(todo, done, radius, base, values, proven)
+            if k and radius is not None and self._most_of_it(todo, radius):
+                continue  # its round would cost about what the component's does
+            self._round(todo, done, radius, base, proven)
         if todo:
             raise BackendFailedError(f"{self.backend}: open ends left after the component")
         return done
 
+    def _most_of_it(self, todo: set[EndKey], radius: int) -> bool:
+        """Does the ball of ``radius`` around the open ends hold at least a quarter of their
+        components' variables (without being all of them)?"""
+        seeds = {j for j, _ in todo}
+        ball, whole = self.g.hood(seeds, radius)
+        return not whole and 4 * len(ball) >= len(self.g.hood(seeds, None)[0])
+
     def _round(self, todo: set[EndKey], done: dict[EndKey, Certificate | None],
-               radius: int | None, base: Witness, values: Mapping[str, Fraction],
-               proven: Mapping[EndKey, Certificate]) -> None:
+               radius: int | None, base: Witness, proven: Mapping[EndKey, Certificate],
+               ) -> None:
         """One neighbourhood radius: the outer relaxation's certificates where its witness
-        is a solution, then those the inner system's witnesses attain."""
+        is a solution, then those the inner systems' witnesses attain — the border held
+        at each end's own witness, repaired (a point near its old optimum: where the end
+        moved, it moved little), or at ``base`` for ends without one (or too many of
+        them)."""
         ball, whole = self.g.hood({j for j, _ in todo}, radius)
         outer = local(self.g, ball, proven=proven)
         got_out = self._certified(outer.system, todo)
@@ -442,12 +456,29 @@ class _Update:
                                                              outer, base))
         if not todo:
             return
-        got_in = got_out
-        if not whole:
-            inner = local(self.g, ball, fixed={b: values[self.names[b]] for b in outer.border})
-            got_in = self._certified(inner.system, todo)
-        self._close(todo, done, lambda key: self._meet(key, got_in.certificates,
-                                                       got_out.certificates, outer, base))
+        if whole:  # no border: the inner system is the outer one
+            self._close(todo, done, lambda key: self._meet(key, got_out.certificates,
+                                                           got_out.certificates, outer, base))
+            return
+        for point, keys in self._by_point(todo, base):
+            at = self._values(point)
+            inner = local(self.g, ball, fixed={b: at[self.names[b]] for b in outer.border})
+            inner_certs = self._certified(inner.system, keys).certificates
+            self._close(keys, done, partial(self._meet, inner=inner_certs,
+                                            outer=got_out.certificates, loc=outer, base=point))
+        todo.difference_update(done)
+
+    def _by_point(self, todo: set[EndKey], base: Witness) -> list[tuple[Witness, set[EndKey]]]:
+        """The open ends grouped by the point their inner system holds the border at:
+        their own repaired witness, ``base`` for the others; all at ``base`` when that
+        makes more than :data:`NEAR_GROUPS` groups (each group is one more system)."""
+        groups: dict[int, tuple[Witness, set[EndKey]]] = {}
+        for key in sorted(todo):
+            point = self._near.get(key, base)
+            groups.setdefault(id(point), (point, set()))[1].add(key)
+        if len(groups) > NEAR_GROUPS:
+            return [(base, set(todo))]
+        return list(groups.values())
 
     def _certified(self, system: LinearSystem, todo: set[EndKey]) -> Certified:
         got = certify_domains(system, backend=self.backend,
@@ -676,6 +707,7 @@ class _Update:
                 w, lost = kept[id(cert.witness)]
                 if j in lost or (j, s) not in proven:
                     todo.add((j, s))
+                    self._near[(j, s)] = w
                     continue
                 if w is not cert.witness:
                     cert = Certificate(cert.variable, cert.end, cert.value, w, cert.proof)
