@@ -40,10 +40,10 @@ from typing import Any
 import numpy as np
 
 from fesinc.backends import _highs
-from fesinc.backends._highs import INF, Floats
+from fesinc.backends._highs import INF, Floats, Ints
 from fesinc.backends.base import DomainKind, Domains, Status
 from fesinc.backends.lp import _expand, _unique_pairs  # the pairs lp's relaxations use
-from fesinc.certificates import Certificate, ProofStep, Witness, merged, step_for
+from fesinc.certificates import Certificate, End, ProofStep, Witness, merged, step_for
 from fesinc.checker import CertificateError, Checker
 from fesinc.errors import BackendFailedError
 from fesinc.linalg import solve, solve_qq
@@ -55,9 +55,15 @@ _TIGHT = 1e-7  # a float row activity this close to a bound (relative) makes the
 _DUAL = 1e-9  # a dual this small is taken as zero
 _NEAR = 1e-9  # a float value this close (relative) to a proven bound may attain it
 _HOPS = (1, 2, 4)  # neighbourhood radii; an end no radius-4 relaxation proves goes global
-_WIDE = (8, 16)  # radii tried once, on the ends every witness round left open
-_WIDE_SHARE = 3  # a wide radius that closes under a third of its ends stops the widening
-# (chains: radius 8 closed 50 of 244 ends, 16 none of the other 194 for 4.8 CPU s)
+# radii tried once, on the ends every witness round left open: none since a global end
+# costs a warm LP and a local repair (chain 1000: radius 8 closed 50 of 244 ends for
+# 2.6-3.4 CPU s, 16 none of the other 194 for 4.8 s; without them 1.5-2 s less in all,
+# generated and recording scenes within noise)
+_WIDE: tuple[int, ...] = ()
+# columns per block LP of local relaxations: a few thousand solve faster in pieces than as
+# one (chain 1000, radius 4: 2.8-3.0 CPU s as one LP, 1.4-1.5 s in LPs of 50 ends, ~2600
+# columns; recording 1000: 0.32 -> 0.13 s)
+_BLOCK_COLUMNS = 2500
 _WITNESS_ROUNDS = 3  # summed-objective runs over the ends still short of a proof
 
 Bounds = dict[str, tuple[Fraction | None, Fraction | None]]
@@ -534,10 +540,7 @@ class _Certifier:
                     self.local += 1
                 else:
                     left.append(key)
-            closed = len(todo) - len(left)
             todo = left
-            if radii is _WIDE and closed * _WIDE_SHARE < closed + len(left):
-                break  # wider still would close fewer: the global LPs take the rest
         return stale + todo
 
     def _spread_rounds(self, keys: list[EndKey], ends: dict[EndKey, Certificate | None],
@@ -601,10 +604,18 @@ class _Certifier:
             proof = self._proof(self._support(comp, *duals), j, s)
             if proof is not None:
                 steps, value = proof
+                name = self.system.variables[j]
+                end: End = "hi" if s > 0 else "lo"
+                best, w = self.best[key]
+                # the best witness often attains it already (only its proof was missing:
+                # 401 of 415 such ends on the recording scene): no new exact point then
+                if best == value:
+                    cert = Certificate(name, end, value, w, steps)
+                    if self._verified(cert):
+                        return cert
                 got = self._exactify(x, (j, value))
                 if got is not None:
-                    cert = Certificate(self.system.variables[j], "hi" if s > 0 else "lo",
-                                       value, got[1], steps)
+                    cert = Certificate(name, end, value, got[1], steps)
                     if self._verified(cert):
                         return cert
         return self._simplex_end(key, self.comp_cols[comp])
@@ -679,6 +690,29 @@ class _Certifier:
             co, cols = _expand(ro, rows, low.indptr, low.indices, n)
             owner, col = _unique_pairs(np.concatenate([owner, co]),
                                        np.concatenate([col, cols]), n)
+        # consecutive ends in LPs of about _BLOCK_COLUMNS columns each
+        cuts = [0]
+        filled = 0
+        for e, size in enumerate(np.bincount(owner, minlength=len(keys)).tolist()):
+            if e > cuts[-1] and filled + size > _BLOCK_COLUMNS:
+                cuts.append(e)
+                filled = 0
+            filled += size
+        cuts.append(len(keys))
+        at = np.searchsorted(owner, cuts).tolist()
+        for a, b, p, r in zip(cuts[:-1], cuts[1:], at[:-1], at[1:], strict=True):
+            out.update(self._relax_blocks(keys[a:b], seeds[a:b], owner[p:r] - a, col[p:r]))
+        return out
+
+    def _relax_blocks(self, keys: list[EndKey], seeds: Ints, owner: Ints, col: Ints,
+                      ) -> dict[EndKey, tuple[tuple[tuple[ProofStep, ...], Fraction] | None,
+                                              float | None]]:
+        """:meth:`_relax_batch` for ends whose neighbourhoods are the sorted pairs
+        ``(owner, col)`` (``owner`` indexes ``keys``): one LP."""
+        out: dict[EndKey, tuple[tuple[tuple[ProofStep, ...], Fraction] | None, float | None]] = {}
+        low, n = self.low, self.n
+        nrow = len(low.row_lo)
+        vstart, rows_of = self._var_rows
         lo, hi = self.col_lo[col], self.col_hi[col]
         unbounded = np.bincount(owner[~(np.isfinite(lo) & np.isfinite(hi))],
                                 minlength=len(keys)) > 0
