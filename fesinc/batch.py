@@ -43,6 +43,7 @@ class Options:
 
     tolerance: str = "0.5%"
     on_samples: bool = False
+    fps: int | None = None  # a CSV take's timecode rate (None: inferred)
     backend: str | None = None
     count: int = 4  # variants per file
     seed: int = 0  # the variants' seed (variant K depends on it and K only)
@@ -134,8 +135,8 @@ def _work(job: str, src: Path, outs: Sequence[Path], options: Options,
 
         # one process per task: a Dask worker is daemonic and may start no pool of its
         # own (the cluster's workers are the parallelism)
-        model, report = import_recording(src, options.tolerance, on_samples=options.on_samples,
-                                         workers=1)
+        model, report = import_recording(src, options.tolerance, fps=options.fps,
+                                         on_samples=options.on_samples, workers=1)
         write(outs[0], dumps(model))
         return {"samples": report.samples, "cps": report.cps,
                 "max_error": str(report.max_error), "parameters": len(report.parameters)}

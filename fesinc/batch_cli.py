@@ -102,14 +102,21 @@ def register(app: typer.Typer) -> None:
                 on_samples: Annotated[bool, typer.Option(
                     "--on-samples", help="Keep every control point on a recorded sample.")
                 ] = False,
+                fps: Annotated[int | None, typer.Option(
+                    "--fps", metavar="N", show_default=False,
+                    help="Frame rate of the CSV takes' timecodes; default: inferred per "
+                         "take (as for fesinc import).")] = None,
                 scheduler: SchedulerOption = None, workers: WorkersOption = None,
                 force: ForceOption = False, as_json: JsonOption = False) -> None:
         """Import recordings (FAP, Live Link Face CSV): OUTDIR/STEM.json each."""
+        from fesinc.errors import FormatError
         from fesinc.interop import Tolerance
 
         Tolerance.parse(tolerance)  # a bad tolerance is one error, not one per file
+        if fps is not None and fps <= 0:
+            raise FormatError(f"must be positive, got {fps}", path="--fps")
         _run("import", paths, outdir, scheduler, workers, force, as_json,
-             tolerance=tolerance, on_samples=on_samples)
+             tolerance=tolerance, on_samples=on_samples, fps=fps)
 
     for job, doc in (
             ("check", "Check models: OUTDIR/STEM.check.json each (as fesinc check --json)."),

@@ -240,6 +240,23 @@ def test_the_default_local_cluster_names_files_as_given(
     assert load(tmp_path / "out" / "beg.json").control_points
 
 
+def test_batch_import_takes_the_csv_rate(tmp_path: Path) -> None:
+    from fesinc.batch import Options, run_job
+
+    take = tmp_path / "take.csv"
+    lines = (DATA / "livelinkface" / "alex_rom_4.csv").read_text(encoding="utf-8").splitlines()
+    take.write_text("\n".join(lines[:40]) + "\n", encoding="utf-8")  # FF 0..58
+    for fps, expected in ((None, 60), (120, 120)):
+        out = tmp_path / f"out-{fps}"
+        out.mkdir()
+        entry = run_job("import", str(take), str(out), Options(fps=fps))
+        assert entry["status"] == "done", entry
+        assert load(out / "take.json").fps == expected
+    bad = CliRunner().invoke(app, ["batch", "import", str(take), "-o", str(tmp_path / "o"),
+                                   "--fps", "0"])
+    assert bad.exit_code == 2 and "--fps" in bad.output
+
+
 def test_batch_outputs_rebase_a_relative_audio(tmp_path: Path) -> None:
     from fesinc.batch import Options, run_job
 
