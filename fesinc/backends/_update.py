@@ -49,6 +49,7 @@ RADII: tuple[int | None, ...] = (1, 2, 4, 8, None)  # neighbourhood growth; None
 OPEN_RADII: tuple[int | None, ...] = (1, 8, None)  # the same, for the ends certified again
 SNAPPED = 1e-6  # a row this close (per unit of its coefficients) to an end is tight there
 EXACT_REFUTATION = 400  # rows up to which a conflict's Farkas certificate is found exactly
+SMALL_COMPONENT = 1000  # variables: open ends in a component this small go straight to it
 NEAR_GROUPS = 4  # open ends' own witnesses tried as the inner border, up to this many
 
 EndKey = tuple[int, int]  # (variable index, +1 upper / -1 lower)
@@ -427,19 +428,19 @@ class _Update:
         for k, radius in enumerate(OPEN_RADII):
             if not todo:
                 break
-            if k and radius is not None and self._most_of_it(todo, radius):
+            if k and radius is not None and self._small_component(todo):
                 continue  # its round would cost about what the component's does
             self._round(todo, done, radius, base, proven)
         if todo:
             raise BackendFailedError(f"{self.backend}: open ends left after the component")
         return done
 
-    def _most_of_it(self, todo: set[EndKey], radius: int) -> bool:
-        """Does the ball of ``radius`` around the open ends hold at least a quarter of their
-        components' variables (without being all of them)?"""
-        seeds = {j for j, _ in todo}
-        ball, whole = self.g.hood(seeds, radius)
-        return not whole and 4 * len(ball) >= len(self.g.hood(seeds, None)[0])
+    def _small_component(self, todo: set[EndKey]) -> bool:
+        """Are the open ends' components small enough (:data:`SMALL_COMPONENT`) that an
+        intermediate radius costs about what they do? (On generated scenes it settled
+        none of the ends the first radius left; on a long chain's component of 1450
+        variables it settled them at about 0.8 of the component's cost.)"""
+        return len(self.g.hood({j for j, _ in todo}, None)[0]) <= SMALL_COMPONENT
 
     def _round(self, todo: set[EndKey], done: dict[EndKey, Certificate | None],
                radius: int | None, base: Witness, proven: Mapping[EndKey, Certificate],
