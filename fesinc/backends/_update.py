@@ -388,10 +388,11 @@ class _Update:
             for o in origins:
                 src = outer.source[id(by_origin[o])]
                 candidates += [o] if isinstance(src, Row) else [p.row.origin for p in src.proof]
-        new = self.new
+        pool = self.new.only(candidates)  # the trials' rows, cut from the model once
 
         def infeasible(trial: list[str]) -> list[str] | None:
-            return trial if trial and _highs.feasible_point(new.only(trial), {}) is None else None
+            return trial if trial and _highs.feasible_point(pool.only(trial), {}) is None \
+                else None
 
         found = deletion_filter(dict.fromkeys(candidates), infeasible)
         if not found or infeasible(list(found)) is None:
