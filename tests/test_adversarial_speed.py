@@ -1,0 +1,522 @@
+"""An adversarial review of the exact machinery's speed work, by independent checks.
+
+Every certified domain end below is verified a second time by a verifier written here
+in plain ``Fraction`` arithmetic (no ``QQ``, no CSR arrays, no checker caches): the
+witness satisfies every row of the system and attains the end, and the proof's rows,
+rows of the model with multipliers ``>= 0`` on finite sides, combine to exactly ``±x``
+with bounds adding to exactly ``±end``. A certified end so verified *is* the exact
+projection's end, whatever shortcut produced it, so this is the oracle for the `lp`
+backend's shrinking (b17342c), the witness repairs carried across edits (51b2740,
+8e22208) and the certification arithmetic (ed0dc32). The checker itself is held to
+the same verifier on corrupted certificates (a side flipped, a multiplier perturbed
+or negated, a row dropped, a witness value moved): it must accept exactly what the
+verifier accepts. The drags' local simplex (57fbfa7, dbca0ba) is held to its
+definition on larger random models than its own tests use, and the peeling solver
+(``fesinc.linalg``) to Fraction Gauss-Jordan on nearly triangular systems with
+duplicated and contradicting equations.
+
+The models are nastier than the suites': ties (zero-width intervals at the current
+differences, degenerate vertices), value freezes, ratio rows of chained scenes, edits
+that contradict, and long chains of edits.
+"""
+
+from __future__ import annotations
+
+import random
+from collections import defaultdict
+from dataclasses import replace
+from fractions import Fraction
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from fesinc.backends import get
+from fesinc.backends._update import Refused, edit_between, updated_domains
+from fesinc.backends.base import Domains
+from fesinc.backends.exact import is_feasible
+from fesinc.certificates import Certificate, ProofStep, Witness
+from fesinc.checker import CertificateError, Checker
+from fesinc.linalg import solve
+from fesinc.model.animation import Model, compile_model, recompile
+from fesinc.model.constraints import Constraint, Duration, ValueChange
+from fesinc.model.interval import Interval
+from fesinc.model.linear import LinearSystem, Row
+from fesinc.session import Session
+from fesinc.strategies.values import clamp
+from fesinc.testing.scenes import generate_chain_scene, generate_scene
+from fesinc.testing.strategies_hypothesis import small_models
+from tests.test_engine_drag import by_definition
+
+F = Fraction
+
+
+# --- the independent verifier ------------------------------------------------------------
+
+
+def _activity(row: Row, x: list[Fraction]) -> Fraction:
+    return sum((c * x[i] for i, c in row.terms), F(0))
+
+
+def _holds(row: Row, x: list[Fraction]) -> bool:
+    a = _activity(row, x)
+    return (row.lo is None or a >= row.lo) and (row.hi is None or a <= row.hi)
+
+
+def _a_model_row(row: Row, system: LinearSystem) -> bool:
+    """``row`` is a row of ``system`` with its origin, or a positive multiple of one."""
+    for r in system.rows:
+        if r.origin != row.origin or len(r.terms) != len(row.terms) or not r.terms:
+            continue
+        if [i for i, _ in r.terms] != [i for i, _ in row.terms]:
+            continue
+        k = row.terms[0][1] / r.terms[0][1]
+        if k <= 0 or any(c != k * d for (_, c), (_, d) in zip(row.terms, r.terms, strict=True)):
+            continue
+        if all((a is None and b is None) or (a is not None and b is not None and a == k * b)
+               for a, b in ((row.lo, r.lo), (row.hi, r.hi))):
+            return True
+    return False
+
+
+_FEASIBLE: dict[tuple[int, tuple[Fraction, ...]], str | None] = {}
+
+
+def proof_problem(system: LinearSystem, cert: Certificate) -> str | None:
+    """Why ``cert`` does not prove its end, by plain Fraction arithmetic (None: it does)."""
+    if cert.variable not in system.variables or cert.end not in ("lo", "hi"):
+        return "not a variable's end"
+    values = cert.witness.full()
+    if set(values) != set(system.variables):
+        return "the witness does not assign exactly the variables"
+    x = [F(values[n]) for n in system.variables]
+    target = system.variables.index(cert.variable)
+    if x[target] != cert.value:
+        return "the witness misses the end"
+    key = (id(system), tuple(x))  # ends share witnesses: each point evaluated once
+    if key not in _FEASIBLE:
+        _FEASIBLE[key] = next((r.origin for r in system.rows if not _holds(r, x)), None)
+    if _FEASIBLE[key] is not None:
+        return f"the witness violates {_FEASIBLE[key]}"
+    combo: dict[int, Fraction] = defaultdict(F)
+    total = F(0)
+    for step in cert.proof:
+        if step.side not in (1, -1) or step.multiplier < 0:
+            return "a bad step"
+        bound = step.row.hi if step.side == 1 else step.row.lo
+        if bound is None or not _a_model_row(step.row, system):
+            return "a step off the model"
+        m = F(step.multiplier) * step.side
+        for i, c in step.row.terms:
+            combo[i] += m * c
+        total += m * bound
+    sign = 1 if cert.end == "hi" else -1
+    if {i: c for i, c in combo.items() if c} != {target: sign}:
+        return "the rows do not combine to the variable"
+    if total != sign * cert.value:
+        return "the bounds do not add to the end"
+    return None
+
+
+def assert_proven(system: LinearSystem, domains: Domains) -> None:
+    """Every end of ``domains`` is finite (the implicit bounds make it so) and proven
+    exactly by its certificate, by :func:`proof_problem`."""
+    assert domains.feasible and domains.certificates is not None
+    assert set(domains.bounds) == set(system.variables)
+    for name, (lo, hi) in domains.bounds.items():
+        pair = domains.certificates[name]
+        for end, value, cert in (("lo", lo, pair[0]), ("hi", hi, pair[1])):
+            assert value is not None and cert is not None, (name, end)
+            assert (cert.variable, cert.end, cert.value) == (name, end, value)
+            assert proof_problem(system, cert) is None, (name, end, proof_problem(system, cert))
+
+
+def _within_tolerance(plain: Domains, certified: Domains) -> None:
+    """`lp`'s plain domains are exact up to its stated tolerance (its ends rationalised
+    floats): each within it of the certified (proven) end."""
+    assert plain.feasible and set(plain.bounds) == set(certified.bounds)
+    for name, (lo, hi) in certified.bounds.items():
+        plo, phi = plain.bounds[name]
+        assert lo is not None and hi is not None and plo is not None and phi is not None
+        assert abs(plo - lo) <= plain.tolerance and abs(phi - hi) <= plain.tolerance, name
+
+
+# --- nastier models ----------------------------------------------------------------------
+
+
+def _tied(model: Model, rng: random.Random, ties: int, freezes: int) -> Model:
+    """``model`` with ``ties`` zero-width constraints at the animation's own differences
+    (equalities through the current point: degenerate vertices) and ``freezes`` single
+    coordinates frozen at their values."""
+    cps = [c.id for c in model.control_points]
+    extra: list[Constraint] = []
+    for k in range(ties if len(cps) > 1 else 0):
+        a, b = sorted(rng.sample(cps, 2))
+        if rng.random() < 0.5:
+            d = model.cp[b].v - model.cp[a].v
+            extra.append(ValueChange(id=f"tie{k}", interval=Interval(d, d), from_cp=a, to_cp=b))
+        else:
+            d = model.cp[b].t - model.cp[a].t
+            extra.append(Duration(id=f"tie{k}", interval=Interval(d, d), from_cp=a, to_cp=b))
+    frozen = set(model.frozen)
+    more = []
+    for cid in rng.sample(cps, min(freezes, len(cps))):
+        if cid not in frozen:
+            more.append(f"{cid}.{rng.choice('tv')}")
+    return replace(model, constraints=(*model.constraints, *extra),
+                   frozen=(*model.frozen, *[f for f in more if f not in frozen]))
+
+
+def _scene(kind: str, size: int, seed: int) -> Model:
+    rng = random.Random(seed)
+    base = (generate_chain_scene(size, seed=seed % 20) if kind == "chain"
+            else generate_scene(size, seed=seed % 50))
+    return _tied(base, rng, ties=rng.randrange(0, 6), freezes=rng.randrange(0, 5))
+
+
+# --- b17342c / ed0dc32: lp's certified domains, proven independently -------------------
+
+
+@settings(deadline=None, max_examples=60)
+@given(small_models(max_cps=8, max_constraints=10))
+def test_lp_domains_of_small_models_are_proven(model: Model) -> None:
+    """Random small models (every constraint type, consistent or not, freezes): `lp`'s
+    certified domains are proven by the independent verifier, its plain domains are the
+    same, and an infeasible answer is infeasible in rationals."""
+    system = model.system
+    lp = get("lp")
+    certified = lp.domains(system, certify=True)  # type: ignore[call-arg]
+    if not certified.feasible:
+        assert not is_feasible(system)
+        assert certified.conflict and not is_feasible(system.only(list(certified.conflict)))
+        return
+    assert_proven(system, certified)
+    _within_tolerance(lp.domains(system), certified)
+    assert dict(get("exact").domains(system).bounds) == dict(certified.bounds)
+
+
+@pytest.mark.parametrize(("kind", "size", "seed"),
+                         [("scene", 100, 11), ("scene", 160, 3), ("chain", 80, 7),
+                          ("chain", 120, 2), ("scene", 60, 29)])
+def test_lp_domains_of_tied_scenes_are_proven(kind: str, size: int, seed: int) -> None:
+    """Generated and chained scenes (many components, ratio rows) with ties and value
+    freezes added: degenerate vertices for the warm-started, shrunk LP rounds; every end
+    proven independently, plain and certified domains alike."""
+    model = _scene(kind, size, seed)
+    system = model.system
+    lp = get("lp")
+    certified = lp.domains(system, certify=True)  # type: ignore[call-arg]
+    assert certified.feasible  # ties and freezes at the animation's own values
+    assert_proven(system, certified)
+    _within_tolerance(lp.domains(system), certified)
+
+
+# --- checker: corrupted certificates ------------------------------------------------------
+
+
+def _corrupt(cert: Certificate, rng: random.Random, system: LinearSystem) -> Certificate | None:
+    """One random corruption of ``cert`` (None when it has nothing to corrupt)."""
+    proof = list(cert.proof)
+    kind = rng.choice(("flip", "perturb", "negate", "drop", "witness", "value", "duplicate",
+                       "swap_row"))
+    if kind in ("flip", "perturb", "negate", "drop", "duplicate", "swap_row") and not proof:
+        return None
+    k = rng.randrange(len(proof)) if proof else 0
+    if kind == "flip":
+        proof[k] = ProofStep(proof[k].row, -proof[k].side, proof[k].multiplier)
+    elif kind == "perturb":
+        proof[k] = ProofStep(proof[k].row, proof[k].side,
+                             proof[k].multiplier + F(rng.choice((1, -1)), rng.choice((7, 10**9))))
+    elif kind == "negate":
+        proof[k] = ProofStep(proof[k].row, proof[k].side, -proof[k].multiplier)
+    elif kind == "drop":
+        del proof[k]
+    elif kind == "duplicate":
+        proof.append(proof[k])
+    elif kind == "swap_row":
+        other = system.rows[rng.randrange(len(system.rows))]
+        proof[k] = ProofStep(other, proof[k].side, proof[k].multiplier)
+    elif kind == "witness":
+        name = rng.choice(system.variables)
+        moved = cert.witness[name] + F(rng.choice((1, -1)), rng.choice((3, 10**9)))
+        return replace(cert, witness=Witness({name: moved}, cert.witness))
+    else:
+        return replace(cert, value=cert.value + F(1, 10**9))
+    return replace(cert, proof=tuple(proof))
+
+
+@pytest.mark.parametrize(("kind", "size", "seed"),
+                         [("scene", 60, 1), ("chain", 60, 4), ("scene", 100, 8)])
+def test_the_checker_accepts_exactly_what_the_fraction_verifier_accepts(
+        kind: str, size: int, seed: int) -> None:
+    """Hundreds of corruptions of real certificates: the checker (QQ arithmetic, rows
+    converted once, witnesses derived from verified ones) rejects every one the plain
+    Fraction verifier rejects, and accepts the rest."""
+    model = _scene(kind, size, seed)
+    system = model.system
+    domains = get("lp").domains(system, certify=True)  # type: ignore[call-arg]
+    assert domains.certificates is not None
+    checker = Checker(system)
+    rng = random.Random(seed)
+    certs = [c for pair in domains.certificates.values() for c in pair if c is not None]
+    rejected = 0
+    for _ in range(400):
+        bad = _corrupt(rng.choice(certs), rng, system)
+        if bad is None:
+            continue
+        truth = proof_problem(system, bad)
+        try:
+            checker.verify(bad)
+            accepted = True
+        except CertificateError:
+            accepted = False
+        assert accepted == (truth is None), (bad.variable, bad.end, truth)
+        rejected += not accepted
+    assert rejected > 200  # the corruptions mostly break the certificate
+
+
+# --- 51b2740 / 8e22208: carried domains over long chains of nasty edits -------------------
+
+
+def _nasty_edit(model: Model, rng: random.Random, k: int) -> Model:
+    """One edit of ``model``: a tie (zero width at the current difference), a narrow
+    or shifted range, a contradiction, a removal, a widening, a freeze or unfreeze of a
+    coordinate or a CP."""
+    cps = [c.id for c in model.control_points]
+    kind = rng.choice(("tie", "tie", "narrow", "shift", "contradict", "remove", "widen",
+                       "freeze", "freeze", "unfreeze"))
+    if kind in ("tie", "narrow", "shift", "contradict"):
+        a, b = sorted(rng.sample(cps, 2))
+        value = rng.random() < 0.5
+        d = model.cp[b].v - model.cp[a].v if value else model.cp[b].t - model.cp[a].t
+        shift = {"tie": F(0), "narrow": F(0), "shift": F(rng.randrange(-30, 31), 100),
+                 "contradict": F(9)}[kind]
+        width = F(0) if kind == "tie" else F(rng.randrange(0, 5), 100)
+        iv = Interval(d + shift - width, d + shift + width)
+        new = (ValueChange if value else Duration)(id=f"n{k}", interval=iv, from_cp=a, to_cp=b)
+        return replace(model, constraints=(*model.constraints, new))
+    if kind in ("remove", "widen") and model.constraints:
+        i = rng.randrange(len(model.constraints))
+        c = model.constraints[i]
+        if kind == "widen" and isinstance(c, Duration | ValueChange):
+            ends = [c.interval.lo, c.interval.hi]
+            wide = [None if e is None else e + step for e, step in zip(ends, (-F(1, 7), F(1, 3)),
+                                                                       strict=True)]
+            changed = list(model.constraints)
+            changed[i] = replace(c, interval=Interval(*wide))
+            return replace(model, constraints=tuple(changed))
+        return replace(model, constraints=model.constraints[:i] + model.constraints[i + 1:])
+    if kind == "unfreeze" and model.frozen:
+        i = rng.randrange(len(model.frozen))
+        return replace(model, frozen=model.frozen[:i] + model.frozen[i + 1:])
+    frozen = set(model.frozen)
+    free = [c for c in cps if c not in frozen and f"{c}.t" not in frozen
+            and f"{c}.v" not in frozen]
+    if not free:
+        return model
+    target = rng.choice(free)
+    return replace(model, frozen=(*model.frozen, rng.choice((target, f"{target}.t",
+                                                             f"{target}.v"))))
+
+
+def _carry(model: Model, seed: int, steps: int) -> int:
+    """``steps`` nasty edits from ``model``, carried by ``updated_domains``: after each,
+    every carried end proven by the independent verifier and equal to a fresh `lp`
+    computation; a refusal only where the edited system is infeasible in rationals, its
+    conflict infeasible too. Returns how many edits were carried (not refused)."""
+    lp = get("lp")
+    domains = lp.domains(model.system, certify=True)  # type: ignore[call-arg]
+    rng = random.Random(seed)
+    carried_count = 0
+    for k in range(steps):
+        edited = _nasty_edit(model, rng, k)
+        system = recompile(edited, model)
+        assert system == compile_model(edited)
+        edit = edit_between(model.system, system)
+        assert edit is not None
+        try:
+            carried = updated_domains(domains, system, edit, backend="lp")
+        except Refused as refused:
+            assert not is_feasible(system), f"edit {k} refused on a feasible system"
+            assert refused.conflict and not is_feasible(system.only(list(refused.conflict)))
+            continue
+        assert carried is not None
+        assert_proven(system, carried)
+        fresh = lp.domains(system, certify=True)  # type: ignore[call-arg]
+        assert dict(carried.bounds) == dict(fresh.bounds)
+        edited.__dict__["system"] = system
+        model, domains = edited, carried
+        carried_count += 1
+    return carried_count
+
+
+@settings(deadline=None, max_examples=3)
+@given(seed=st.integers(0, 10**6), size=st.sampled_from((40, 70)))
+def test_long_chains_of_nasty_edits_on_chained_scenes(seed: int, size: int) -> None:
+    """Eight edits in a row on chained scenes (ratio rows: vertices no short decimal, so
+    witnesses are repaired from their tight rows and repairs are shared)."""
+    _carry(_scene("chain", size, seed), seed, 8)
+
+
+@settings(deadline=None, max_examples=3)
+@given(seed=st.integers(0, 10**6), size=st.sampled_from((30, 60, 90)))
+def test_long_chains_of_nasty_edits_on_generated_scenes(seed: int, size: int) -> None:
+    """Eight edits in a row on generated scenes with ties and value freezes."""
+    _carry(_scene("scene", size, seed), seed, 8)
+
+
+def test_a_tie_then_its_contradiction_then_a_freeze_on_a_chain() -> None:
+    """A fixed sequence of twelve edits on one chained scene: most carried, each proven."""
+    assert _carry(_scene("chain", 60, 5), 5, 12) >= 6
+
+
+def test_session_edits_keep_domains_equal_to_a_fresh_session() -> None:
+    """The session's own path (carried certificates, undo): after each edit, and after
+    undoing it, its domains are a fresh session's and proven independently."""
+    from fesinc.errors import InconsistentError
+
+    model = _scene("chain", 60, 9)
+    session = Session(model, "lp")
+    rng = random.Random(9)
+    for k in range(8):
+        edited = _nasty_edit(session.model, rng, k)
+        try:
+            session.apply_model(f"edit {k}", edited)
+        except InconsistentError:
+            assert not is_feasible(compile_model(edited))
+            continue
+        system = session.model.system
+        assert_proven(system, session.domains)
+        assert dict(session.domains.bounds) == dict(Session(session.model, "lp").domains.bounds)
+        if rng.random() < 0.3:
+            session.undo()
+            assert_proven(session.model.system, session.domains)
+
+
+# --- 57fbfa7 / dbca0ba: drags by their definition on larger models ------------------------
+
+
+@settings(deadline=None, max_examples=25)
+@given(st.data())
+def test_drags_on_larger_tied_models_equal_the_definition(data: st.DataObject) -> None:
+    """Up to 10 CPs and 12 constraints, with ties at the current point (degenerate
+    pivots, equality slacks whose columns are dropped), several drags in a row, some
+    far outside the domains."""
+    model = data.draw(small_models(max_cps=10, max_constraints=12, consistent=True))
+    rng = random.Random(data.draw(st.integers(0, 10**6)))
+    model = _tied(model, rng, ties=rng.randrange(0, 4), freezes=rng.randrange(0, 2))
+    if not is_feasible(model.system):
+        return
+    session = Session(model, "lp")
+    ids = [c.id for c in model.control_points]
+    for _ in range(data.draw(st.integers(1, 5))):
+        cp = data.draw(st.sampled_from(ids))
+        t = F(data.draw(st.integers(-4, 8 * int(model.duration) + 4)), 8)
+        v = F(data.draw(st.integers(-12, 12)), 8)
+        before = replace(session.model, control_points=tuple(session.model.control_points))
+        targets = {f"{cp}.t": t, f"{cp}.v": v}
+        expected = by_definition(before, targets)  # the drag's definition, exact domains
+        session.move(cp, t=t, v=v)
+        assert session.model.assignment() == expected
+        got = session.model.assignment()
+        x = [got[n] for n in before.system.variables]
+        assert all(_holds(r, x) for r in before.system.rows)
+
+
+def test_drags_on_a_tied_chain_scene_keep_every_row() -> None:
+    """A chained scene (ratio rows) with ties: 20 drags, each answer exact: every row
+    holds in Fractions, the frozen values kept, the target at its domain's clamp."""
+    model = _scene("chain", 80, 13)
+    session = Session(model, "lp")
+    frozen = session.model.frozen_variables
+    free = [c.id for c in model.control_points
+            if f"{c.id}.t" not in frozen and f"{c.id}.v" not in frozen]
+    rng = random.Random(13)
+    for _ in range(20):
+        cp = rng.choice(free)
+        (tlo, thi) = session.domains[f"{cp}.t"]
+        assert tlo is not None and thi is not None
+        t = tlo + (thi - tlo) * F(rng.randrange(-20, 121), 100)
+        before = session.model.assignment()
+        session.move(cp, t=t)
+        got = session.model.assignment()
+        assert got[f"{cp}.t"] == clamp(t, tlo, thi)
+        assert all(got[n] == before[n] for n in frozen)
+        x = [got[n] for n in session.model.system.variables]
+        assert all(_holds(r, x) for r in session.model.system.rows)
+
+
+# --- ed0dc32: the peeling solver ----------------------------------------------------------
+
+
+def _gauss_jordan(eqs: list[dict[int, Fraction]], rhs: list[Fraction], n: int
+                  ) -> bool:
+    """Whether the system is consistent, by Fraction Gauss-Jordan."""
+    rows = [[eq.get(j, F(0)) for j in range(n)] + [b] for eq, b in zip(eqs, rhs, strict=True)]
+    r = 0
+    for c in range(n):
+        p = next((i for i in range(r, len(rows)) if rows[i][c] != 0), None)
+        if p is None:
+            continue
+        rows[r], rows[p] = rows[p], rows[r]
+        piv = rows[r][c]
+        rows[r] = [v / piv for v in rows[r]]
+        for i in range(len(rows)):
+            if i != r and rows[i][c] != 0:
+                f = rows[i][c]
+                rows[i] = [a - f * b for a, b in zip(rows[i], rows[r], strict=True)]
+        r += 1
+    return all(any(v != 0 for v in row[:n]) or row[n] == 0 for row in rows)
+
+
+small = st.integers(-6, 6).map(F) | st.builds(F, st.integers(-9, 9), st.integers(1, 7))
+
+
+@st.composite
+def near_triangular(draw: st.DrawFn) -> tuple[list[dict[int, Fraction]], list[Fraction], int]:
+    """Chains (each equation one new unknown over earlier ones), singletons, duplicated
+    and scaled equations, a few contradicting ones, zero coefficients."""
+    n = draw(st.integers(1, 9))
+    eqs: list[dict[int, Fraction]] = []
+    rhs: list[Fraction] = []
+    for j in range(n):
+        if draw(st.booleans()):
+            back = draw(st.lists(st.integers(0, max(0, j - 1)), max_size=2, unique=True))
+            eq = {j: draw(small.filter(bool))}
+            for i in back:
+                if i != j:
+                    eq[i] = draw(small)
+            eqs.append(eq)
+            rhs.append(draw(small))
+    for _ in range(draw(st.integers(0, 4))):
+        vs = draw(st.lists(st.integers(0, n - 1), min_size=1, max_size=3, unique=True))
+        eqs.append({i: draw(small) for i in vs})
+        rhs.append(draw(small))
+    for _ in range(draw(st.integers(0, 3))):
+        if eqs:
+            k = draw(st.integers(0, len(eqs) - 1))
+            scale = draw(small.filter(bool))
+            eqs.append({i: c * scale for i, c in eqs[k].items()})
+            rhs.append(rhs[k] * scale + (draw(small) if draw(st.booleans()) else 0))
+    return eqs, rhs, n
+
+
+@settings(deadline=None, max_examples=400)
+@given(near_triangular(), st.data())
+def test_peeling_solve_is_gauss_jordan(case: tuple[list[dict[int, Fraction]],
+                                                   list[Fraction], int],
+                                       data: st.DataObject) -> None:
+    """``solve`` answers None exactly for an inconsistent system, else a solution of
+    every equation, unknowns in no equation (or with zero coefficients only) at their
+    defaults."""
+    eqs, rhs, n = case
+    default = {j: data.draw(small) for j in range(n)}
+    got = solve(eqs, rhs, default)
+    assert (got is not None) == _gauss_jordan(eqs, rhs, n)
+    if got is None:
+        return
+    for eq, b in zip(eqs, rhs, strict=True):
+        assert sum((c * got.get(j, default[j]) for j, c in eq.items()), F(0)) == b
+    named = {j for eq in eqs for j, c in eq.items() if c}
+    for j in {j for eq in eqs for j in eq} - named:
+        assert got[j] == default[j]
