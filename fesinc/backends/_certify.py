@@ -874,8 +874,9 @@ class _Certifier:
         for item, lam in used:
             if isinstance(item, tuple):  # an outer bound: its shortest path, scaled
                 m = abs(lam)
-                steps += [ProofStep(st.row, st.side, st.multiplier * m)
-                          for st in self.paths.proof(item[1], 1 if lam > 0 else -1)]
+                path = self.paths.proof(item[1], 1 if lam > 0 else -1)
+                steps += path if m == 1 else [ProofStep(st.row, st.side, st.multiplier * m)
+                                              for st in path]
             else:
                 steps.append(ProofStep(rows[item], 1 if lam > 0 else -1, abs(lam)))
         value = total * s
