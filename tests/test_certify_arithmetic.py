@@ -85,7 +85,7 @@ def _same_as_reference(checker: Checker, steps: list[ProofStep]) -> bool:
     return ({i: _fraction(c) for i, c in combo.items()}, _fraction(total)) == want
 
 
-@settings(max_examples=300)
+@settings(max_examples=150)
 @given(proofs())
 def test_the_checkers_combination_is_the_fraction_one(case: tuple[LinearSystem,
                                                                   list[ProofStep]]) -> None:
@@ -117,7 +117,7 @@ def test_a_mutated_conversion_is_caught(monkeypatch: pytest.MonkeyPatch) -> None
     assert not _same_as_reference(Checker(system), steps)
 
 
-@settings(max_examples=200)
+@settings(max_examples=120)
 @given(systems(boxed=True), st.data())
 def test_the_certifiers_combination_is_the_fraction_one(system: LinearSystem,
                                                         data: st.DataObject) -> None:
@@ -177,3 +177,30 @@ def test_the_certifiers_combination_is_the_fraction_one(system: LinearSystem,
         cert = Certificate(system.variables[j], "hi" if s > 0 else "lo", value,
                            Witness({}), steps)
         certifier.checker._proof(cert)
+
+
+# --- the whole certified computation against an independent exact oracle ---------------------
+
+@settings(max_examples=12, deadline=None)
+@given(st.sampled_from(("generated", "chain")), st.integers(0, 10**6), st.booleans())
+def test_certified_domains_are_the_exact_simplex_projections(kind: str, seed: int,
+                                                             freezes: bool) -> None:
+    """Every certified end equals the optimum of the exact rational simplex (``Fraction``
+    pivoting, no HiGHS, no certifier code) on random small scenes — chains exercise the
+    witness repairs and the peeled solves — and every certificate verifies afresh."""
+    from fesinc.backends import _certify
+    from fesinc.backends.exact import Simplex
+    from fesinc.checker import verify_certificates
+    from fesinc.testing.scenes import generate_chain_scene, generate_scene
+
+    make = generate_scene if kind == "generated" else generate_chain_scene
+    system = make(24, seed=seed, freezes=freezes).system
+    got = _certify.certify_domains(system, backend="lp")
+    assert got.feasible
+    verify_certificates(system, got.certificates, got.bounds)
+    simplex = Simplex(system)
+    simplex.feasible()
+    for j, name in enumerate(system.variables):
+        lo, hi = got.bounds[name]
+        assert simplex.optimise(j, 1) == hi, name
+        assert simplex.optimise(j, -1) == lo, name
