@@ -49,7 +49,7 @@ RADII: tuple[int | None, ...] = (1, 2, 4, 8, None)  # neighbourhood growth; None
 OPEN_RADII: tuple[int | None, ...] = (1, 8, None)  # the same, for the ends certified again
 SNAPPED = 1e-6  # a row this close (per unit of its coefficients) to an end is tight there
 EXACT_REFUTATION = 400  # rows up to which a conflict's Farkas certificate is found exactly
-SMALL_COMPONENT = 1000  # variables: open ends in a component this small go straight to it
+SMALL_COMPONENT = 1000  # variables: open ends in components this small are certified on them
 NEAR_GROUPS = 4  # open ends' own witnesses tried as the inner border, up to this many
 
 EndKey = tuple[int, int]  # (variable index, +1 upper / -1 lower)
@@ -423,24 +423,26 @@ class _Update:
                      proven: Mapping[EndKey, Certificate]) -> dict[EndKey, Certificate | None]:
         """Certificates (None: an infinite end) for the open ends: each end's proof from
         the outer relaxation of a neighbourhood, its witness from the same neighbourhood
-        with the border held at ``base`` — grown until the two meet (at the component
-        they are one system)."""
+        with the border held at the end's own repaired witness or ``base`` — grown until
+        the two meet (at the component they are one system); ends in small components
+        are certified on them at once."""
         done: dict[EndKey, Certificate | None] = {}
-        for k, radius in enumerate(OPEN_RADII):
+        radii = (None,) if todo and self._small_component(todo) else OPEN_RADII
+        for radius in radii:
             if not todo:
                 break
-            if k and radius is not None and self._small_component(todo):
-                continue  # its round would cost about what the component's does
             self._round(todo, done, radius, base, proven)
         if todo:
             raise BackendFailedError(f"{self.backend}: open ends left after the component")
         return done
 
     def _small_component(self, todo: set[EndKey]) -> bool:
-        """Are the open ends' components small enough (:data:`SMALL_COMPONENT`) that an
-        intermediate radius costs about what they do? (On generated scenes it settled
-        none of the ends the first radius left; on a long chain's component of 1450
-        variables it settled them at about 0.8 of the component's cost.)"""
+        """Are the open ends' components small enough (:data:`SMALL_COMPONENT`) to be
+        certified whole at once? (Generated scene, 1000 CPs: an add's 38 open ends 0.12 s
+        on their component of 810 variables against 0.08 s at radius 1 and 0.07 s on the
+        component for the 2 it left, radius 8 settling none; an unfreeze's 82 ends 0.08
+        against 0.10-0.13. On a long chain's component of 1450 variables radius 1 and 8
+        settle them for about 0.8 of the component's cost.)"""
         return len(self.g.hood({j for j, _ in todo}, None)[0]) <= SMALL_COMPONENT
 
     def _round(self, todo: set[EndKey], done: dict[EndKey, Certificate | None],
