@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import random
 from collections import defaultdict
+from collections.abc import Mapping
 from dataclasses import replace
 from fractions import Fraction
 
@@ -520,3 +521,78 @@ def test_peeling_solve_is_gauss_jordan(case: tuple[list[dict[int, Fraction]],
     named = {j for eq in eqs for j, c in eq.items() if c}
     for j in {j for eq in eqs for j in eq} - named:
         assert got[j] == default[j]
+
+
+def _tied_chain_drag(seed: int) -> tuple[Session, dict[str, Fraction]]:
+    """A session on a tied chained scene and one drag's targets (random, some at a
+    domain's end), drawn as the review's stress runs drew them."""
+    rng = random.Random(seed)
+    kind = rng.choice(("chain", "scene"))
+    size = rng.choice((40, 80, 150))
+    model = _scene(kind, size, seed)
+    session = Session(model, "lp")
+    frozen = session.model.frozen_variables
+    free = [c.id for c in model.control_points
+            if f"{c.id}.t" not in frozen and f"{c.id}.v" not in frozen]
+    cp = rng.choice(free)
+    (tlo, thi), (vlo, vhi) = session.domains[f"{cp}.t"], session.domains[f"{cp}.v"]
+    assert None not in (tlo, thi, vlo, vhi)
+    t = tlo + (thi - tlo) * F(rng.randrange(-30, 131), 100)  # type: ignore[operator]
+    v = vlo + (vhi - vlo) * F(rng.randrange(-30, 131), 100)  # type: ignore[operator]
+    if rng.random() < 0.3:
+        t = tlo
+    if rng.random() < 0.3:
+        v = vhi
+    return session, {f"{cp}.t": t, f"{cp}.v": v}
+
+
+def _first_off_definition(model: Model, targets: dict[str, Fraction],
+                          answer: Mapping[str, Fraction]) -> str | None:
+    """The first variable in the strategy's order whose value in ``answer`` is not its
+    previous value clamped into its exact domain given the frozen values, the targets
+    and ``answer``'s values of the variables before it (None: ``answer`` is the drag's
+    definition all along)."""
+    from fesinc.strategies import variable_order
+
+    prev = model.assignment()
+    frozen = model.frozen_variables
+    placed = {n: prev[n] for n in frozen}
+    placed.update({n: answer[n] for n in targets})
+    exact = get("exact")
+    for name in variable_order(model, model.strategy.order):
+        if name in placed:
+            continue
+        lo, hi = exact.domains(model.system, placed)[name]
+        assert lo is not None and hi is not None
+        if answer[name] != clamp(prev[name], lo, hi):
+            return name
+        placed[name] = answer[name]
+    return None
+
+
+def test_the_local_simplex_drag_is_the_definition_on_a_tied_chain() -> None:
+    """The drag on the local simplex (the session's path) on a tied chained scene of 40
+    CPs: every variable at its previous value clamped into its exact conditional domain.
+    (On the 150-CP drag of the next test it is too, checked by the review in 120 s.)"""
+    session, targets = _tied_chain_drag(18)
+    before = session.model
+    cp = next(iter(targets))[:-2]
+    session.move(cp, t=targets[f"{cp}.t"], v=targets[f"{cp}.v"])
+    assert _first_off_definition(before, targets, session.model.assignment()) is None
+
+
+@pytest.mark.xfail(strict=True, reason="the neighbourhood walk (engine._Walk._walk_changes, "
+                   "LOCAL_SIMPLEX off: the fallback path, and the oracle of test_engine_drag's "
+                   "walk comparison) moves c0_s0_ly0.t from 0.48 to 0.448 though 0.48 stays in "
+                   "its exact domain given the variables placed before it; identical at "
+                   "75bd1f5, so not from today's commits")
+def test_the_walk_drag_is_the_definition_on_a_tied_chain() -> None:
+    """The same drag by the neighbourhood walk, given the session's domains."""
+    from fesinc.strategies import engine, resolve
+
+    session, targets = _tied_chain_drag(26)
+    with pytest.MonkeyPatch.context() as m:
+        m.setattr(engine, "LOCAL_SIMPLEX", False)
+        walk = resolve(session.model, targets=targets, backend="lp", domains=session.domains,
+                       suspects=targets).model
+    assert _first_off_definition(session.model, targets, walk.assignment()) is None
