@@ -49,12 +49,13 @@ def _edit(model: Model, rng: random.Random, k: int) -> Model:
         return replace(model, constraints=(*model.constraints, c))
     if kind in ("remove", "modify") and model.constraints:
         i = rng.randrange(len(model.constraints))
-        c = model.constraints[i]
-        if kind == "modify" and isinstance(c, Duration | ValueChange):
-            lo, hi = c.interval.lo, c.interval.hi
+        old = model.constraints[i]
+        if kind == "modify" and isinstance(old, Duration | ValueChange):
+            lo, hi = old.interval.lo, old.interval.hi
             wider = Interval(None if lo is None else lo - Fraction(1, 10),
                              None if hi is None else hi + Fraction(1, 20))
-            return replace(model, constraints=(*model.constraints[:i], replace(c, interval=wider),
+            return replace(model, constraints=(*model.constraints[:i],
+                                               replace(old, interval=wider),
                                                *model.constraints[i + 1:]))
         return replace(model, constraints=model.constraints[:i] + model.constraints[i + 1:])
     if kind == "unfreeze" and model.frozen:
@@ -111,10 +112,19 @@ def _edits_carried(model: Model, seed: int, steps: int) -> None:
         model, domains = edited, carried
 
 
+@pytest.mark.parametrize("small", [None, 0], ids=["components", "neighbourhoods"])
 @settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 10**6), size=st.sampled_from((24, 40, 60)))
-def test_carried_domains_equal_fresh_ones(seed: int, size: int) -> None:
-    _edits_carried(generate_scene(size, seed=seed % 50), seed, 5)
+def test_carried_domains_equal_fresh_ones(small: int | None, seed: int, size: int) -> None:
+    """As many edits as above; ``neighbourhoods``: open ends certified on growing
+    neighbourhoods even in these small components (``SMALL_COMPONENT`` 0), as in large
+    ones."""
+    from fesinc.backends import _update
+
+    with pytest.MonkeyPatch.context() as mp:
+        if small is not None:
+            mp.setattr(_update, "SMALL_COMPONENT", small)
+        _edits_carried(generate_scene(size, seed=seed % 50), seed, 5)
 
 
 def test_an_edit_that_changes_nothing_keeps_the_domains() -> None:
@@ -189,9 +199,12 @@ def test_witnesses_repaired_on_chained_scenes_give_fresh_domains(seed: int, size
     """Edits of chained scenes (ratios: vertices that are no short decimals, so witnesses
     are repaired from the tight rows of their neighbourhood alone, ``_Update._vertex``):
     the carried domains equal those computed afresh, every certificate verified."""
+    from fesinc.backends import _update
     from fesinc.testing.scenes import generate_chain_scene
 
-    _edits_carried(generate_chain_scene(size, seed=seed % 20), seed, 3)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(_update, "SMALL_COMPONENT", 0)  # as on a long take's component
+        _edits_carried(generate_chain_scene(size, seed=seed % 20), seed, 3)
 
 
 def test_a_freeze_on_a_chain_repairs_witnesses_from_their_neighbourhood() -> None:
