@@ -36,7 +36,7 @@ from fesinc.backends import get
 from fesinc.backends._update import Refused, edit_between, updated_domains
 from fesinc.backends.base import Domains
 from fesinc.backends.exact import is_feasible
-from fesinc.certificates import Certificate, ProofStep, Witness
+from fesinc.certificates import Certificate, ProofStep, Refutation, Witness
 from fesinc.checker import CertificateError, Checker
 from fesinc.linalg import solve
 from fesinc.model.animation import Model, compile_model, recompile
@@ -219,11 +219,22 @@ def _corrupt(cert: Certificate, rng: random.Random, system: LinearSystem) -> Cer
     """One random corruption of ``cert`` (None when it has nothing to corrupt)."""
     proof = list(cert.proof)
     kind = rng.choice(("flip", "perturb", "negate", "drop", "witness", "value", "duplicate",
-                       "swap_row"))
-    if kind in ("flip", "perturb", "negate", "drop", "duplicate", "swap_row") and not proof:
+                       "swap_row", "scaled", "forged"))
+    if kind not in ("witness", "value") and not proof:
         return None
     k = rng.randrange(len(proof)) if proof else 0
-    if kind == "flip":
+    if kind in ("scaled", "forged"):  # a row built outside the model, with its origin
+        row = proof[k].row
+        scale = F(rng.choice((2, 3, 5)), rng.choice((1, 7)))
+        lo, hi = (None if row.lo is None else row.lo * scale), \
+            (None if row.hi is None else row.hi * scale)
+        if kind == "forged":  # a bound moved: no positive multiple of a model row
+            shift = F(1, rng.choice((3, 10**9)))
+            lo, hi = (None if lo is None else lo - shift), (None if hi is None else hi + shift)
+        copy = Row(tuple((i, c * scale) for i, c in row.terms), lo, hi, row.origin,
+                   row.source, row.kind)
+        proof[k] = ProofStep(copy, proof[k].side, proof[k].multiplier / scale)
+    elif kind == "flip":
         proof[k] = ProofStep(proof[k].row, -proof[k].side, proof[k].multiplier)
     elif kind == "perturb":
         proof[k] = ProofStep(proof[k].row, proof[k].side,
@@ -260,7 +271,7 @@ def test_the_checker_accepts_exactly_what_the_fraction_verifier_accepts(
     checker = Checker(system)
     rng = random.Random(seed)
     certs = [c for pair in domains.certificates.values() for c in pair if c is not None]
-    rejected = 0
+    rejected = tried = 0
     for _ in range(400):
         bad = _corrupt(rng.choice(certs), rng, system)
         if bad is None:
@@ -273,7 +284,81 @@ def test_the_checker_accepts_exactly_what_the_fraction_verifier_accepts(
             accepted = False
         assert accepted == (truth is None), (bad.variable, bad.end, truth)
         rejected += not accepted
+        tried += 1
     assert rejected > 200  # the corruptions mostly break the certificate
+    assert tried - rejected > 10  # and some keep it valid (a row scaled by k > 0)
+
+
+def _refutation_problem(system: LinearSystem, proof: tuple[ProofStep, ...],
+                        total: Fraction) -> str | None:
+    """Why ``proof`` is no Farkas certificate of ``system`` with bound sum ``total``, by
+    plain Fraction arithmetic (None: it is one)."""
+    combo: dict[int, Fraction] = defaultdict(F)
+    got = F(0)
+    for step in proof:
+        bound = step.row.hi if step.side == 1 else step.row.lo if step.side == -1 else None
+        if bound is None or step.multiplier < 0 or not _a_model_row(step.row, system):
+            return "a bad step"
+        m = F(step.multiplier) * step.side
+        for i, c in step.row.terms:
+            combo[i] += m * c
+        got += m * bound
+    if any(combo.values()):
+        return "the rows do not cancel"
+    return None if got == total and total < 0 else "the bounds do not add to the negative total"
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_the_checker_refutes_exactly_what_the_fraction_verifier_refutes(seed: int) -> None:
+    """A contradiction added to a tied scene: the exact backend's Farkas certificate of its
+    conflict verifies, and of 150 corruptions of it the checker accepts exactly those
+    the plain Fraction verifier accepts."""
+    from fesinc.backends.exact import refutation
+
+    rng = random.Random(seed)
+    model = _scene("chain" if seed % 2 else "scene", 60, seed)
+    a, b = sorted(rng.sample([c.id for c in model.control_points], 2))
+    d = model.cp[b].t - model.cp[a].t
+    bad = Duration(id="never", interval=Interval(d + 40, d + 41), from_cp=a, to_cp=b)
+    system = compile_model(replace(model, constraints=(*model.constraints, bad)))
+    conflict = get("exact").feasible(system).conflict
+    assert conflict and "never" in conflict
+    ref = refutation(system.only(list(conflict)))
+    assert ref is not None
+    checker = Checker(system)
+    checker.verify_refutation(ref)
+    assert _refutation_problem(system, ref.proof, ref.total) is None
+    rejected = 0
+    for _ in range(150):
+        proof = list(ref.proof)
+        k = rng.randrange(len(proof))
+        step = proof[k]
+        kind = rng.choice(("flip", "perturb", "negate", "drop", "duplicate", "total", "scale"))
+        total = ref.total
+        if kind == "flip":
+            proof[k] = ProofStep(step.row, -step.side, step.multiplier)
+        elif kind == "perturb":
+            proof[k] = ProofStep(step.row, step.side, step.multiplier + F(1, 10**9))
+        elif kind == "negate":
+            proof[k] = ProofStep(step.row, step.side, -step.multiplier)
+        elif kind == "drop":
+            del proof[k]
+        elif kind == "duplicate":
+            proof.append(step)
+        elif kind == "total":
+            total = total + F(rng.choice((1, -1)), 10**9)
+        else:  # every multiplier doubled, the total too: still a refutation
+            proof = [ProofStep(p.row, p.side, 2 * p.multiplier) for p in proof]
+            total = 2 * total
+        truth = _refutation_problem(system, tuple(proof), total)
+        try:
+            checker.verify_refutation(Refutation(tuple(proof), total))
+            accepted = True
+        except CertificateError:
+            accepted = False
+        assert accepted == (truth is None), (kind, truth)
+        rejected += not accepted
+    assert 100 < rejected < 150
 
 
 # --- 51b2740 / 8e22208: carried domains over long chains of nasty edits -------------------
