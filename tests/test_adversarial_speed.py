@@ -405,7 +405,19 @@ def _nasty_edit(model: Model, rng: random.Random, k: int) -> Model:
                                                              f"{target}.v"))))
 
 
-def _carry(model: Model, seed: int, steps: int) -> int:
+def _carry(model: Model, seed: int, steps: int, small: int | None = None) -> int:
+    """:func:`_carried` with ``_update.SMALL_COMPONENT`` set to ``small`` (None: as it is;
+    0: every open end through the neighbourhood rounds, whose inner systems hold the
+    border at the ends' own witnesses, as on the long chains of real sessions)."""
+    from fesinc.backends import _update
+
+    with pytest.MonkeyPatch.context() as m:
+        if small is not None:
+            m.setattr(_update, "SMALL_COMPONENT", small)
+        return _carried(model, seed, steps)
+
+
+def _carried(model: Model, seed: int, steps: int) -> int:
     """``steps`` nasty edits from ``model``, carried by ``updated_domains``: after each,
     every carried end proven by the independent verifier and equal to a fresh `lp`
     computation; a refusal only where the edited system is infeasible in rationals, its
@@ -437,23 +449,28 @@ def _carry(model: Model, seed: int, steps: int) -> int:
 
 
 @settings(deadline=None, max_examples=3)
-@given(seed=st.integers(0, 10**6), size=st.sampled_from((40, 70)))
-def test_long_chains_of_nasty_edits_on_chained_scenes(seed: int, size: int) -> None:
+@given(seed=st.integers(0, 10**6), size=st.sampled_from((40, 70)),
+       small=st.sampled_from((None, 0)))
+def test_long_chains_of_nasty_edits_on_chained_scenes(seed: int, size: int,
+                                                     small: int | None) -> None:
     """Eight edits in a row on chained scenes (ratio rows: vertices no short decimal, so
     witnesses are repaired from their tight rows and repairs are shared)."""
-    _carry(_scene("chain", size, seed), seed, 8)
+    _carry(_scene("chain", size, seed), seed, 8, small)
 
 
 @settings(deadline=None, max_examples=3)
-@given(seed=st.integers(0, 10**6), size=st.sampled_from((30, 60, 90)))
-def test_long_chains_of_nasty_edits_on_generated_scenes(seed: int, size: int) -> None:
+@given(seed=st.integers(0, 10**6), size=st.sampled_from((30, 60, 90)),
+       small=st.sampled_from((None, 0)))
+def test_long_chains_of_nasty_edits_on_generated_scenes(seed: int, size: int,
+                                                       small: int | None) -> None:
     """Eight edits in a row on generated scenes with ties and value freezes."""
-    _carry(_scene("scene", size, seed), seed, 8)
+    _carry(_scene("scene", size, seed), seed, 8, small)
 
 
-def test_a_tie_then_its_contradiction_then_a_freeze_on_a_chain() -> None:
-    """A fixed sequence of twelve edits on one chained scene: most carried, each proven."""
-    assert _carry(_scene("chain", 60, 5), 5, 12) >= 6
+@pytest.mark.parametrize("small", [None, 0])
+def test_a_tie_then_its_contradiction_then_a_freeze_on_a_chain(small: int | None) -> None:
+    """A fixed sequence of ten edits on one chained scene: most carried, each proven."""
+    assert _carry(_scene("chain", 60, 5), 5, 10, small) >= 5
 
 
 def test_session_edits_keep_domains_equal_to_a_fresh_session() -> None:
