@@ -71,6 +71,10 @@ def _a_model_row(row: Row, system: LinearSystem) -> bool:
             continue
         if [i for i, _ in r.terms] != [i for i, _ in row.terms]:
             continue
+        if (r.terms, r.lo, r.hi) == (row.terms, row.lo, row.hi):
+            return True
+        if r.terms[0][1] == 0:  # rows built by hand may keep a zero coefficient
+            continue
         k = row.terms[0][1] / r.terms[0][1]
         if k <= 0 or any(c != k * d for (_, c), (_, d) in zip(row.terms, r.terms, strict=True)):
             continue
@@ -502,10 +506,11 @@ def test_session_edits_keep_domains_equal_to_a_fresh_session() -> None:
 @settings(deadline=None, max_examples=25)
 @given(st.data())
 def test_drags_on_larger_tied_models_equal_the_definition(data: st.DataObject) -> None:
-    """Up to 10 CPs and 12 constraints, with ties at the current point (degenerate
+    """Up to 9 CPs and 12 constraints, with ties at the current point (degenerate
     pivots, equality slacks whose columns are dropped), several drags in a row, some
     far outside the domains."""
-    model = data.draw(small_models(max_cps=10, max_constraints=12, consistent=True))
+    model = data.draw(small_models(max_cps=9, max_constraints=12, consistent=True))  # 9: the
+    # time grid of a 4-s model has 9 points, and small_models fails drawing a 10th CP on it
     rng = random.Random(data.draw(st.integers(0, 10**6)))
     model = _tied(model, rng, ties=rng.randrange(0, 4), freezes=rng.randrange(0, 2))
     if not is_feasible(model.system):
