@@ -37,7 +37,7 @@ import numpy as np
 
 from fesinc.backends import _highs
 from fesinc.backends._certify import Certified, certify_domains
-from fesinc.backends._highs import Floats, Ints
+from fesinc.backends._highs import Bools, Floats, Ints
 from fesinc.backends._lowering import derived
 from fesinc.backends.base import Domains, deletion_filter
 from fesinc.certificates import Certificate, ProofStep, Witness, merged
@@ -47,7 +47,7 @@ from fesinc.model.linear import LinearSystem, Row, Source
 
 RADII: tuple[int | None, ...] = (1, 2, 4, 8, None)  # neighbourhood growth; None: the component
 OPEN_RADII: tuple[int | None, ...] = (1, 8, None)  # the same, for the ends certified again
-SNAPPED = 1e-6  # a row this close (per unit of its coefficients) to an end is tight there
+SNAPPED = (1e-6, 1e-9)  # a row this close (per unit of its coefficients) to an end is tight
 EXACT_REFUTATION = 400  # rows up to which a conflict's Farkas certificate is found exactly
 SMALL_COMPONENT = 1000  # variables: open ends in components this small are certified on them
 NEAR_GROUPS = 4  # open ends' own witnesses tried as the inner border, up to this many
@@ -609,9 +609,10 @@ class _Update:
         neighbourhood's rows alone: the rows touching ``ball`` that ``x`` nearly meets as
         equalities (and the border's held values) solved in rationals, the other
         unknowns kept at ``point``; the result as a witness derived from ``w`` when the
-        checker accepts it (it checks the rows its changes touch), else None."""
-        from fesinc.linalg import solve
-
+        checker accepts it (it checks the rows its changes touch), else None. Rows are
+        tight within each of :data:`SNAPPED` in turn (a wide window can take a row that
+        is only near its end: 7 of 971 repairs of a 4000-CP chain's add, which then fell
+        to the exact simplex, 36 of 50 profiled s)."""
         csr = self.new.csr
         rows = self.g.rows_of(ball)
         at = np.full(len(self.names), -1, dtype=np.int64)
@@ -622,11 +623,25 @@ class _Update:
             return None
         owner = np.repeat(np.arange(len(rows)), np.diff(ptr))
         act = np.bincount(owner, weights=data * x[where], minlength=len(rows))
-        size = np.bincount(owner, weights=np.abs(data), minlength=len(rows))
-        near = SNAPPED * np.maximum(1.0, size)  # as lp's repair: the snapping error
+        size = np.maximum(1.0, np.bincount(owner, weights=np.abs(data), minlength=len(rows)))
         lo, hi = csr.lo[rows], csr.hi[rows]
-        tight_lo = np.abs(act - lo) <= near
-        tight_hi = ~tight_lo & (np.abs(act - hi) <= near)
+        for snapped in SNAPPED:
+            near = snapped * size
+            tight_lo = np.abs(act - lo) <= near
+            tight_hi = ~tight_lo & (np.abs(act - hi) <= near)
+            found = self._tight_solved(ball, cols, rows, tight_lo, tight_hi, point, w, values)
+            if found is not None:
+                return found
+        return None
+
+    def _tight_solved(self, ball: set[int], cols: Ints, rows: Ints, tight_lo: Bools,
+                      tight_hi: Bools, point: dict[str, Fraction], w: Witness,
+                      values: Mapping[str, Fraction]) -> Witness | None:
+        """The rows marked tight (at their lower or upper end) and the border's held
+        values solved in rationals, the other unknowns at ``point``; a witness derived
+        from ``w`` when the checker accepts it, else None."""
+        from fesinc.linalg import solve
+
         system_rows = self.new.rows
         eqs: list[dict[int, Fraction]] = []
         rhs: list[Fraction] = []
