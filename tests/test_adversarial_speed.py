@@ -688,13 +688,14 @@ def test_the_local_simplex_drag_is_the_definition_on_a_tied_chain() -> None:
     assert _first_off_definition(before, targets, session.model.assignment()) is None
 
 
-@pytest.mark.xfail(strict=True, reason="the neighbourhood walk (engine._Walk._walk_changes, "
-                   "LOCAL_SIMPLEX off: the fallback path, and the oracle of test_engine_drag's "
-                   "walk comparison) moves c0_s0_ly0.t from 0.48 to 0.448 though 0.48 stays in "
-                   "its exact domain given the variables placed before it; identical at "
-                   "75bd1f5, so not from today's commits")
+@pytest.mark.xfail(strict=True, reason="the neighbourhood walk on the lp backend "
+                   "(engine._Walk._walk_changes, LOCAL_SIMPLEX off: the fallback path, and the "
+                   "oracle of test_engine_drag's walk comparison) moves c0_s0_ly0.t from 0.48 "
+                   "to 0.448 though 0.48 stays in its domain given the variables placed before "
+                   "it (lp's and exact's domain there: [0.28, 0.78]); on the exact backend the "
+                   "walk is the definition; identical at 75bd1f5, so not from today's commits")
 def test_the_walk_drag_is_the_definition_on_a_tied_chain() -> None:
-    """The same drag by the neighbourhood walk, given the session's domains."""
+    """The same drag by the neighbourhood walk on `lp`, given the session's domains."""
     from fesinc.strategies import engine, resolve
 
     session, targets = _tied_chain_drag(26)
