@@ -42,7 +42,7 @@ import numpy as np
 from fesinc.backends import _highs
 from fesinc.backends._highs import INF, Floats, Ints
 from fesinc.backends.base import DomainKind, Domains, Status
-from fesinc.backends.lp import _expand, _unique_pairs  # the pairs lp's relaxations use
+from fesinc.backends.lp import Incidence  # the neighbourhoods lp's relaxations use
 from fesinc.certificates import Certificate, End, ProofStep, Witness, merged, step_for
 from fesinc.checker import CertificateError, Checker
 from fesinc.errors import BackendFailedError
@@ -224,9 +224,7 @@ class _Certifier:
         for k in self.multi:
             for i, _ in system.rows[k].terms:
                 self.rows_of[i].append(k)
-        order = np.argsort(low.indices, kind="stable")  # the low rows of each variable
-        self._var_rows = (np.searchsorted(low.indices[order], np.arange(n + 1)),
-                          _highs.row_ids(low.indptr)[order])
+        self._incidence = Incidence(low.indptr, low.indices, n)  # the low rows' neighbourhoods
         self.labels = _highs.components(n, low.indptr, low.indices)
         self.comp_cols: dict[int, list[int]] = {}
         for j, lab in enumerate(self.labels.tolist()):
@@ -680,16 +678,8 @@ class _Certifier:
         out: dict[EndKey, tuple[tuple[tuple[ProofStep, ...], Fraction] | None, float | None]] = {}
         if not keys:
             return out
-        low, n = self.low, self.n
-        nrow = len(low.row_lo)
-        vstart, rows_of = self._var_rows
         seeds = np.fromiter((j for j, _ in keys), dtype=np.int64, count=len(keys))
-        owner, col = np.arange(len(keys), dtype=np.int64), seeds
-        for _ in range(hops):  # a neighbourhood grows by the columns of its rows
-            ro, rows = _expand(owner, col, vstart, rows_of, nrow)
-            co, cols = _expand(ro, rows, low.indptr, low.indices, n)
-            owner, col = _unique_pairs(np.concatenate([owner, co]),
-                                       np.concatenate([col, cols]), n)
+        owner, col = self._incidence.grow(seeds, hops)
         # consecutive ends in LPs of about _BLOCK_COLUMNS columns each
         cuts = [0]
         filled = 0
@@ -710,9 +700,7 @@ class _Certifier:
         """:meth:`_relax_batch` for ends whose neighbourhoods are the sorted pairs
         ``(owner, col)`` (``owner`` indexes ``keys``): one LP."""
         out: dict[EndKey, tuple[tuple[tuple[ProofStep, ...], Fraction] | None, float | None]] = {}
-        low, n = self.low, self.n
-        nrow = len(low.row_lo)
-        vstart, rows_of = self._var_rows
+        low = self.low
         lo, hi = self.col_lo[col], self.col_hi[col]
         unbounded = np.bincount(owner[~(np.isfinite(lo) & np.isfinite(hi))],
                                 minlength=len(keys)) > 0
@@ -725,26 +713,15 @@ class _Certifier:
             return out
         keep_col = ~unbounded[owner]
         owner, col, lo, hi = owner[keep_col], col[keep_col], lo[keep_col], hi[keep_col]
-        hood = owner * n + col  # sorted: the blocks' columns, block by block
-        ro, rows = _expand(owner, col, vstart, rows_of, nrow)  # rows touching a block
-        eptr, pos = _highs.row_positions(low.indptr, rows)
-        lengths = np.diff(eptr)
-        key = np.repeat(ro, lengths) * n + low.indices[pos]
-        at = np.minimum(np.searchsorted(hood, key), len(hood) - 1)
-        inside = hood[at] == key
-        whole = np.minimum.reduceat(inside, eptr[:-1]) if len(rows) else inside[:0]
-        whole = whole.astype(bool)
-        entries = np.repeat(whole, lengths)
-        ptr = np.zeros(int(whole.sum()) + 1, dtype=np.int64)
-        np.cumsum(lengths[whole], out=ptr[1:])
-        row_owner, row_low = ro[whole], rows[whole]
+        blocks = self._incidence.blocks(owner, col)
+        row_owner, row_low = blocks.owner, blocks.rows
         cost = np.zeros(len(col))
         live = np.flatnonzero(~unbounded)
-        seed_at = np.searchsorted(hood, live * n + seeds[live])
+        seed_at = blocks.column_of(live, seeds[live])
         cost[seed_at] = -np.fromiter((keys[e][1] for e in live.tolist()), dtype=np.float64,
                                      count=len(live))
         h = _highs.new_highs()
-        _highs.pass_model(h, lo, hi, ptr, at[entries], low.data[pos[entries]],
+        _highs.pass_model(h, lo, hi, blocks.ptr, blocks.index, low.data[blocks.entry],
                           low.row_lo[row_low], low.row_hi[row_low], cost)
         if _highs.run(h) != "optimal":  # cannot happen with bounded blocks; never trust it
             for e in live.tolist():

@@ -35,7 +35,9 @@ How the domains are computed (not two LPs per variable, DESIGN.md section 3):
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 from fractions import Fraction
+from functools import cached_property
 from typing import Any, ClassVar
 
 import numpy as np
@@ -316,6 +318,11 @@ class _Model:
         self.rid = _highs.row_ids(ptr)
         self.olo, self.ohi = olo, ohi
 
+    @cached_property
+    def incidence(self) -> Incidence:
+        """The rows for the local relaxations (built when one is asked for)."""
+        return Incidence(self.ptr, self.idx, len(self.olo))
+
     def highs(self, cols: Ints) -> tuple[Any, Ints]:
         """A HiGHS instance holding ``cols`` (whole components) and their rows, and which
         rows those are."""
@@ -335,42 +342,83 @@ class _Model:
         Only the rows whose columns all lie in the neighbourhood are kept, and the
         other columns stay within their outer bounds: a relaxation, so each result
         is a valid bound. All neighbourhoods are copies in one block-diagonal LP
-        (the objective is separable), solved in one run. The copies are built for all
-        seeds at once as ``(seed, column)`` and ``(seed, row)`` pairs, sorted, so each
-        copy lists its columns and rows in increasing order.
+        (the objective is separable), solved in one run (:class:`Incidence`).
         """
-        n, nrow, k = len(self.olo), len(self.rlo), len(seeds)
-        order = np.argsort(self.idx, kind="stable")
-        vstart = np.searchsorted(self.idx[order], np.arange(n + 1))
-        rows_of = self.rid[order]
-        owner, col = np.arange(k, dtype=np.int64), seeds.astype(np.int64)
-        for _ in range(hops):  # the neighbourhood grows by the columns of its rows
-            ro, rows = _expand(owner, col, vstart, rows_of, nrow)
-            co, cols = _expand(ro, rows, self.ptr, self.idx, n)
-            owner, col = _unique_pairs(np.concatenate([owner, co]),
-                                       np.concatenate([col, cols]), n)
-        hood = owner * n + col  # sorted: the copies' columns, copy by copy
-        ro, rows = _expand(owner, col, vstart, rows_of, nrow)  # rows touching a hood
-        eptr, pos = _highs.row_positions(self.ptr, rows)  # their entries, copy by copy
-        lengths = np.diff(eptr)
-        key = np.repeat(ro, lengths) * n + self.idx[pos]
-        at = np.minimum(np.searchsorted(hood, key), len(hood) - 1)
-        inside = hood[at] == key
-        whole = np.minimum.reduceat(inside, eptr[:-1]) if len(rows) else np.zeros(0, dtype=bool)
-        entries = np.repeat(whole, lengths)
-        ptr = np.zeros(int(whole.sum()) + 1, dtype=np.int64)
-        np.cumsum(lengths[whole], out=ptr[1:])
+        k = len(seeds)
+        owner, col = self.incidence.grow(seeds, hops)
+        blocks = self.incidence.blocks(owner, col)
         cost = np.zeros(len(col))
-        seed_at = np.searchsorted(hood, np.arange(k, dtype=np.int64) * n + seeds)
+        seed_at = blocks.column_of(np.arange(k, dtype=np.int64), seeds)
         cost[seed_at] = sign
         h = _highs.new_highs()
-        _highs.pass_model(h, self.olo[col], self.ohi[col], ptr, at[entries],
-                          self.coef[pos[entries]], self.rlo[rows[whole]],
-                          self.rhi[rows[whole]], cost)
+        _highs.pass_model(h, self.olo[col], self.ohi[col], blocks.ptr, blocks.index,
+                          self.coef[blocks.entry], self.rlo[blocks.rows],
+                          self.rhi[blocks.rows], cost)
         if _highs.run(h) != "optimal":  # never weaker than "no information"
             return np.full(k, -sign * INF)
         out: Floats = _highs.values(h)[seed_at]
         return out
+
+
+@dataclass(frozen=True)
+class Blocks:
+    """Neighbourhoods' rows as one block-diagonal CSR matrix (see :meth:`Incidence.blocks`)."""
+
+    ptr: Ints  #: the blocks' row pointers
+    index: Ints  #: each entry's column in the blocks (a position in the sorted pairs)
+    entry: Ints  #: each entry's position in the source matrix (for its coefficient)
+    owner: Ints  #: each block row's neighbourhood
+    rows: Ints  #: each block row's row in the source matrix
+    hood: Ints  #: the sorted pairs as ``owner * n + column``
+    n: int
+
+    def column_of(self, owner: Ints, column: Ints) -> Ints:
+        """Where ``column`` of neighbourhood ``owner`` sits among the blocks' columns."""
+        found: Ints = np.searchsorted(self.hood, owner * self.n + column)
+        return found
+
+
+class Incidence:
+    """A CSR matrix (rows over ``n`` columns) with the rows of each column: the
+    neighbourhoods of local relaxations grow on it and are cut out of it, for all
+    seeds at once, as sorted ``(seed, column)`` and ``(seed, row)`` pairs (so each
+    block lists its columns and rows in increasing order). ``lp``'s relaxations and
+    the certifier's (:mod:`fesinc.backends._certify`) share it.
+    """
+
+    def __init__(self, ptr: Ints, idx: Ints, n: int) -> None:
+        self.ptr, self.idx, self.n, self.nrow = ptr, idx, n, len(ptr) - 1
+        order = np.argsort(idx, kind="stable")
+        self.vstart = np.searchsorted(idx[order], np.arange(n + 1))
+        self.rows_of = _highs.row_ids(ptr)[order]
+
+    def grow(self, seeds: Ints, hops: int) -> tuple[Ints, Ints]:
+        """Each seed's ``hops``-neighbourhood as sorted pairs ``(seed position, column)``."""
+        owner, col = np.arange(len(seeds), dtype=np.int64), seeds.astype(np.int64)
+        for _ in range(hops):  # a neighbourhood grows by the columns of its rows
+            ro, rows = _expand(owner, col, self.vstart, self.rows_of, self.nrow)
+            co, cols = _expand(ro, rows, self.ptr, self.idx, self.n)
+            owner, col = _unique_pairs(np.concatenate([owner, co]),
+                                       np.concatenate([col, cols]), self.n)
+        return owner, col
+
+    def blocks(self, owner: Ints, col: Ints) -> Blocks:
+        """The rows wholly inside each neighbourhood of the sorted pairs ``(owner, col)``,
+        neighbourhood by neighbourhood."""
+        n = self.n
+        hood = owner * n + col
+        ro, rows = _expand(owner, col, self.vstart, self.rows_of, self.nrow)  # rows touching
+        eptr, pos = _highs.row_positions(self.ptr, rows)  # their entries, block by block
+        lengths = np.diff(eptr)
+        key = np.repeat(ro, lengths) * n + self.idx[pos]
+        at = np.minimum(np.searchsorted(hood, key), len(hood) - 1)
+        inside = hood[at] == key
+        whole = (np.minimum.reduceat(inside, eptr[:-1]) if len(rows)
+                 else inside[:0]).astype(bool)
+        entries = np.repeat(whole, lengths)
+        ptr = np.zeros(int(whole.sum()) + 1, dtype=np.int64)
+        np.cumsum(lengths[whole], out=ptr[1:])
+        return Blocks(ptr, at[entries], pos[entries], ro[whole], rows[whole], hood, n)
 
 
 def _expand(owner: Ints, item: Ints, start: Ints, values: Ints, width: int,
